@@ -52,7 +52,7 @@ int output_check(const char *cmd, const char *flag, const char *path)
     return 1;
   }
   if (access(dir, W_OK | X_OK) != 0) {
-    cli_error(cmd, "--%s '%s': directory '%s' is not writable", flag, path, dir);
+    cli_error(cmd, "--%s '%s': directory '%s' is not writable: %s", flag, path, dir, strerror(errno));
     return 1;
   }
   return 0;
@@ -85,7 +85,7 @@ int output_mkdir(const char *cmd, const char *dir)
     return 1;
   }
   if (access(p, W_OK | X_OK) != 0) {
-    cli_error(cmd, "--out '%s' is not writable", p);
+    cli_error(cmd, "--out '%s' is not writable: %s", p, strerror(errno));
     return 1;
   }
   return 0;

@@ -17,6 +17,8 @@ file(GLOB OSP_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli_*.sh)
 foreach(src ${OSP_CLI_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${src} $<TARGET_FILE:ospack_exe> ${CMAKE_CURRENT_SOURCE_DIR})
+  # exit 77: the script cannot test here (e.g. cli_disk.sh without mount rights) and says why
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
   if(name MATCHES "_long")
     set_tests_properties(${name} PROPERTIES LABELS long)
   endif()

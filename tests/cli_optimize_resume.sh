@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# ospack optimize --resume: a run killed with SIGKILL at a random moment -- twice -- and
+# ospack optimize --resume: a run killed with SIGKILL at a random moment -- ten times -- and
 # resumed each time reaches exactly the history of the uninterrupted run (every column but
 # wall_seconds), the same last population and the same best and mean shapes.  Right after each
 # kill, history.csv agrees with the checkpoint (it trails it by at most one generation).
@@ -12,8 +12,8 @@ fail() {
   echo "FAIL: $*"
   exit 1
 }
-GENS=5
-RUN="--spheres 2 --population 6 --generations $GENS --seed 11 --particles 60 --box-d 2.5
+GENS=16
+RUN="--spheres 2 --population 4 --generations $GENS --seed 11 --particles 60 --box-d 2.5
      --stiffness 3e-3 --t-max 0.2 --dt-frac 20 --phi-points 20000 --replicas-incumbent 2 --threads 2 -q"
 now() { date +%s.%N; }
 
@@ -22,19 +22,27 @@ t0=$(now)
 dur=$(awk -v a="$t0" -v b="$(now)" 'BEGIN { printf "%.2f", b - a }')
 echo "uninterrupted run: $GENS generations in $dur s"
 
-# kill -9 after `frac` of the uninterrupted run's duration (fractions drawn from $RANDOM)
-kill_after() {
-  local frac=$1 delay
-  shift
-  delay=$(awk -v d="$dur" -v f="$frac" 'BEGIN { printf "%.2f", d * f }')
+# launch, wait until the checkpoint has advanced past generation $CK (so every launch makes
+# progress however loaded the machine is), then kill -9 after a further random delay drawn
+# uniformly from (0, 1) generation time: inside a pour, between generations or during a write
+ckgen() { awk '$1 == "nrow" { print $3 }' "$T/b/checkpoint" 2> /dev/null; }
+kill_random() {
+  local delay pid gen waited=0
+  delay=$(awk -v r="$RANDOM" -v g="$gen_s" 'BEGIN { printf "%.2f", 1.0 * g * r / 32767 }')
   "$@" > /dev/null 2>&1 &
-  local pid=$!
+  pid=$!
+  while kill -0 "$pid" 2> /dev/null && [ "$(ckgen)" = "" -o "$(ckgen)" -le "$CK" ] 2> /dev/null; do
+    sleep 0.05
+    waited=$((waited + 1))
+    [ "$waited" -lt 2400 ] || fail "no new generation within 120 s"
+  done
+  gen=$(ckgen)
   sleep "$delay"
   if kill -0 "$pid" 2> /dev/null; then
     kill -9 "$pid"
-    echo "killed after $delay s"
+    echo "killed $delay s after generation $gen was written"
   else
-    echo "note: the run ended before the kill at $delay s"
+    echo "note: the run ended before the kill"
   fi
   wait "$pid" 2> /dev/null
 }
@@ -47,13 +55,18 @@ consistent() {
   [ "$rows" -eq "$ck" ] || [ "$rows" -eq $((ck - 1)) ] || fail "history.csv ($rows rows) disagrees with the checkpoint ($ck)"
   CK=$ck
 }
-r1=$(awk -v r="$RANDOM" 'BEGIN { printf "%.3f", 0.15 + 0.35 * r / 32767 }')
-r2=$(awk -v r="$RANDOM" 'BEGIN { printf "%.3f", 0.10 + 0.30 * r / 32767 }')
-echo "kill fractions $r1 and $r2 of the run"
-kill_after "$r1" "$OSPACK" optimize --out "$T/b" $RUN
+# ten kills at random moments, each after at least one new generation
+gen_s=$(awk -v d="$dur" -v g="$GENS" 'BEGIN { printf "%.3f", d / g }')
+CK=-1
+kill_random "$OSPACK" optimize --out "$T/b" $RUN
 consistent
-kill_after "$r2" "$OSPACK" optimize --resume "$T/b" --threads 2 -q
-consistent
+kills=1
+while [ "$kills" -lt 10 ]; do
+  kill_random "$OSPACK" optimize --resume "$T/b" --threads 2 -q
+  consistent
+  kills=$((kills + 1))
+done
+[ "$CK" -lt "$GENS" ] || fail "the run completed before the tenth kill: make it longer"
 grep -q "resumed at generation" "$T/b/log.txt" || fail "log.txt does not record the resumption"
 "$OSPACK" optimize --resume "$T/b" --threads 2 -q 2> "$T/b.err" || fail "final resume failed: $(cat "$T/b.err")"
 

@@ -8,6 +8,7 @@ option(OSP_MPI      "Spread optimizer candidates over MPI ranks (off when MPI is
 option(OSP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(OSP_SINGLE   "real_t = float in the contact kernels (positions stay double)" OFF)
 option(OSP_NTIMING  "Compile the inner timers away" OFF)
+option(OSP_FUZZ     "Build the libFuzzer targets of tests/fuzz (clang only; see tests/fuzz/README.md)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -36,6 +37,16 @@ if(OSP_NTIMING)
 endif()
 if(OSP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(OSP_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "OSP_FUZZ=ON needs clang (libFuzzer), not ${CMAKE_C_COMPILER_ID}: configure a "
+                        "separate build directory with -DCMAKE_C_COMPILER=clang -DOSP_FUZZ=ON (tests/fuzz/run does)")
+  endif()
+  # every library object carries the coverage instrumentation; the targets link libFuzzer
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -27,6 +27,11 @@ typedef struct cli_opt {
   int seen;            //!< set by cli_parse when the option was given
 } cli_opt;
 
+/** Check-only mode, for the command-line fuzz target (tests/fuzz/fuzz_cli.c): when non-zero,
+ *  every command returns right after it has parsed and checked its arguments (0 when they are
+ *  good), before it reads an input file, creates an output or starts any work.  0 in ospack. */
+extern int cli_check_only;
+
 /** Parse argv[first..argc).  Non-option words go to pos[] (at most maxpos; more is an error).
  *  Returns 0 on success, -1 if --help was printed (caller exits 0), or the number of
  *  problems (each already printed on stderr as "ospack CMD: ..."). */

@@ -1105,8 +1105,14 @@ int cmaes_load(FILE *in, cmaes_t **out)
   p.uh_mean = (int)osp_rec_get_1l(r, "uh_mean");
   if (r->bad) LOADFAIL("cmaes checkpoint: bad or missing record '%s'", r->key);
   if (p.n < 1 || p.n > 10000 || p.lambda < 2 || p.lambda > (1 << 20) || p.mu < 1 || p.mu > p.lambda ||
-      (double)p.n * p.n > 1e8 || (double)p.lambda * p.n > 1e8)
+      (double)p.n * p.n > 1e8 || (double)p.lambda * p.n > 1e8 ||
+      2.0 * p.lambda * (p.uh ? p.uh_maxevals : 1) * p.n > 1e8)
     LOADFAIL("cmaes checkpoint: impossible sizes n = %d, lambda = %d, mu = %d", p.n, p.lambda, p.mu);
+  /* the records to come hold at least 2 n^2 + 4 lambda n values (C, B, arz, ary, arxe, arxr):
+   * sizes the rest of the file cannot hold are refused before they are allocated */
+  if (2.0 * p.n * p.n + 4.0 * p.lambda * p.n > (double)osp_rec_room(r))
+    LOADFAIL("cmaes checkpoint: sizes n = %d, lambda = %d do not fit in the file (truncated or corrupt)",
+             p.n, p.lambda);
   long n = p.n, lam = p.lambda;
   double *lo = malloc((size_t)n * sizeof *lo), *hi = malloc((size_t)n * sizeof *hi);
   if (!lo || !hi) {

@@ -282,6 +282,7 @@ int cmd_bench(int argc, char **argv)
     cli_error(cmd, "--particles %ld with --million: the largest regular size is 100000", o.particles);
     return 1;
   }
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   if (o.threads > 0) bench_set_threads((int)o.threads);
 
   osp_afile af, afc;

@@ -282,6 +282,7 @@ int bench_cmaes_main(int argc, char **argv)
   int bad = cli_parse(CMD, argc, argv, 1, opts, nopts, NULL, 0, NULL, "[options]");
   if (bad < 0) return 0;
   if (bad > 0) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   if (quick && !opts[1].seen) runs = 3;
   osp_afile af = {0};
   if (json_path && osp_afile_open(&af, json_path) != OSP_OK) { /* fail before the long runs */

@@ -232,6 +232,7 @@ int cmd_export(int argc, char **argv)
     }
   }
   if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 
   /* ---- the drawing-only modes */
   if (history) {

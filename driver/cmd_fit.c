@@ -104,6 +104,7 @@ int cmd_fit(int argc, char **argv)
     bad++;
   }
   if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 
   osp_wallfit_data d;
   if (osp_wallfit_read_csv(pos[0], &d)) {

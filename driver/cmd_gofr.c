@@ -8,7 +8,11 @@
  * into bodies, choose the unit a, the bulk slab and rmax.  Main: g(r) of the body
  * centres (include/ospack/structure.h), S(q) by FFT of the density field of cubic sub-boxes of
  * the slab, and S(q) from the transform of g(r).  Epilog: DIR/gofr.csv, DIR/sq.csv (atomic), a
- * summary of how the two S(q) agree, and PNG plots when gnuplot is on PATH. */
+ * summary of how the two S(q) agree, and PNG plots when gnuplot is on PATH.
+ *
+ * --phi: phi of the bulk slab measured by the code `ospack pour` uses (osp_phi_measure, phi.h),
+ * so a bed from LAMMPS and one from ospack are measured by one analysis; without --out only phi
+ * is computed. */
 #include "cli.h"
 #include "jsonout.h"
 #include "commands.h"
@@ -20,6 +24,7 @@
 #include "ospack/fileio.h"
 #include "ospack/pour.h"
 #include "ospack/real.h"
+#include "ospack/shape.h"
 #include "ospack/structure.h"
 
 #include <errno.h>
@@ -58,6 +63,7 @@ typedef struct gofr_args {
   pour_arg pa;      //!< the pour's physics and protocol
   const char *save_dump; //!< write the poured packing here (LAMMPS dump)
   const char *src;  //!< the packing's name in messages (the dump file, or "poured ...")
+  int phi;          //!< 1: print phi of the bulk slab (osp_phi_measure)
 } gofr_args;
 
 /* ------------------------------------------------------------------ the packing */
@@ -139,6 +145,76 @@ static int load_packing(const gofr_args *a, osp_dump *d)
   osp_sim_destroy(&sim);
   if (rc) osp_dump_free(d);
   return rc;
+}
+
+/* ------------------------------------------------------------------ phi of the packing */
+
+/* Union volume of the first body of the dump (the spheres sharing the first sphere's mol, by
+ * the minimum image about it), the particle volume for phi_com. */
+static int first_body_volume(const osp_dump *d, double *volume)
+{
+  double c[OSP_SHAPE_MAX][3], r[OSP_SHAPE_MAX];
+  int n = 0;
+  for (size_t i = 0; i < d->n && (i == 0 || d->has_mol); i++) {
+    if (i > 0 && (d->mol[0] == 0 || d->mol[i] != d->mol[0])) continue;
+    if (n == OSP_SHAPE_MAX) return OSP_ERROR(OSP_ERANGE, "the first body has more than %d spheres", OSP_SHAPE_MAX);
+    const double p[3] = {d->x[i], d->y[i], d->z[i]}, p0[3] = {d->x[0], d->y[0], d->z[0]};
+    for (int k = 0; k < 3; k++) {
+      const double L = d->hi[k] - d->lo[k], e = p[k] - p0[k];
+      c[n][k] = d->periodic[k] ? e - L * rint(e / L) : e;
+    }
+    r[n++] = d->r[i];
+  }
+  osp_moments m;
+  OSP_TRY(osp_union_moments(n, (const double(*)[3])c, r, 0.0, &m));
+  *volume = m.volume;
+  return OSP_OK;
+}
+
+/* phi of the dump's bed by osp_phi_measure, through a read-only view of it as an osp_system
+ * (the fields phi.c reads: box, sphere centres and radii, body centres), with z measured from
+ * the floor.  phi_com takes every particle to have the volume of the first (a pour). */
+static int dump_phi(const osp_dump *d, const osp_dump_bodies *b, double floor_z, double size,
+                    long points, osp_phi_result *out)
+{
+  double vol = 0.0;
+  OSP_TRY(first_body_volume(d, &vol));
+  double *x = malloc(d->n * sizeof *x), *y = malloc(d->n * sizeof *y);
+  double *z = malloc(d->n * sizeof *z), *Z = malloc((b->n ? b->n : 1) * sizeof *Z);
+  int st = OSP_OK;
+  if (!x || !y || !z || !Z) st = OSP_ERROR(OSP_ENOMEM, "out of memory measuring phi");
+  if (!st) {
+    osp_system v;
+    memset(&v, 0, sizeof v);
+    v.lx = d->hi[0] - d->lo[0];
+    v.ly = d->hi[1] - d->lo[1];
+    v.periodic = 1;
+    v.nsph = (int)d->n;
+    v.nbody = (int)b->n;
+    for (size_t i = 0; i < d->n; i++) {
+      x[i] = d->x[i] - d->lo[0];
+      y[i] = d->y[i] - d->lo[1];
+      z[i] = d->z[i] - floor_z;
+      v.rmax = fmax(v.rmax, d->r[i]);
+    }
+    for (size_t k = 0; k < b->n; k++) Z[k] = b->z[k] - floor_z;
+    v.x = x;
+    v.y = y;
+    v.z = z;
+    v.r = d->r;
+    v.Z = Z;
+    st = osp_phi_measure(&v, vol, size, points, out);
+    if (!st) { /* back to the dump's frame */
+      out->z_surface += floor_z;
+      out->z_lo += floor_z;
+      out->z_hi += floor_z;
+    }
+  }
+  free(x);
+  free(y);
+  free(z);
+  free(Z);
+  return st;
 }
 
 /* ------------------------------------------------------------------ output helpers */
@@ -370,6 +446,9 @@ int cmd_gofr(int argc, char **argv)
        0},
       {"save-dump", 0, CLI_STRING, &a.save_dump, 1, 0, "FILE",
        "with --shape: also write the poured packing (LAMMPS dump text)", 0},
+      {"phi", 0, CLI_FLAG, &a.phi, 0, 0, NULL,
+       "print phi of the bulk slab as `ospack pour` measures it (--phi-points; without --out: "
+       "phi only)", 0},
   };
   const int nbase = (int)(sizeof base / sizeof base[0]);
   cli_opt opts[sizeof base / sizeof base[0] + SHAPE_ARG_NOPTS + POUR_ARG_NOPTS];
@@ -385,7 +464,8 @@ int cmd_gofr(int argc, char **argv)
   nopts += POUR_ARG_NOPTS;
   const char *usage =
       "--dump FILE --out DIR [options]\n"
-      "       ospack gofr --shape NAME|FILE [--particles N] [pour flags] --out DIR [options]\n\n"
+      "       ospack gofr --shape NAME|FILE [--particles N] [pour flags] --out DIR [options]\n"
+      "       ospack gofr --dump FILE --phi [--phi-points P]   (phi of the bulk slab only)\n\n"
       "g(r) of the particle centres (the centre of each mol body, or each sphere without mol) of a "
       "bed\n"
       "periodic in x and y, using the centres in the bulk slab and all particles as neighbours, "
@@ -394,7 +474,8 @@ int cmd_gofr(int argc, char **argv)
   int bad = cli_parse(CMD, argc, argv, 1, opts, nopts, NULL, 0, NULL, usage);
   if (bad < 0) return 0;
   int pour_flags = 0;
-  for (int k = nbase; k < nopts; k++) pour_flags += opts[k].seen;
+  for (int k = nbase; k < nopts; k++) /* --phi-points also sets the points of --phi */
+    pour_flags += opts[k].seen && strcmp(opts[k].name, "phi-points") != 0;
   a.pour = opts[nbase].seen; /* --shape */
   if (!a.dump && !a.pour) {
     cli_error(CMD, "--dump FILE is required (a packing to read), or --shape NAME|FILE to pour one");
@@ -419,10 +500,10 @@ int cmd_gofr(int argc, char **argv)
         bad++;
       }
   }
-  if (!a.out) {
-    cli_error(CMD, "--out DIR is required");
+  if (!a.out && !a.phi) {
+    cli_error(CMD, "--out DIR is required (or --phi for phi alone)");
     bad++;
-  } else {
+  } else if (a.out) {
     bad += check_outdir(a.out);
   }
   if (a.grid % 2) {
@@ -438,6 +519,7 @@ int cmd_gofr(int argc, char **argv)
     bad++;
   }
   if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 #ifdef _OPENMP
   if (a.threads > 0) omp_set_num_threads((int)a.threads);
   const int nthr = omp_get_max_threads();
@@ -482,6 +564,21 @@ int cmd_gofr(int argc, char **argv)
   }
   const double lx = d.hi[0] - d.lo[0], ly = d.hi[1] - d.lo[1];
   const double floor_z = isnan(a.floor) ? d.lo[2] : a.floor;
+  if (a.phi) {
+    osp_phi_result ph;
+    if (dump_phi(&d, &b, floor_z, b.size_max, a.pa.points, &ph)) {
+      cli_error(CMD, "%s: phi: %s", a.src, osp_error_message());
+      goto done;
+    }
+    printf("ospack gofr: %s (timestep %lld): phi = %.6f +- %.6f  phi_com = %.6f  thirds %.4f %.4f "
+           "%.4f  slab %.6g-%.6g, surface %.6g, d = %.6g, floor %.6g (dump units), %ld points\n",
+           a.src, d.timestep, ph.phi, ph.phi_err, ph.phi_com, ph.third[0], ph.third[1],
+           ph.third[2], ph.z_lo, ph.z_hi, ph.z_surface, ph.d, floor_z, ph.points);
+    if (!a.out) {
+      rc = 0;
+      goto done;
+    }
+  }
   const double size = b.size_max; /* particle size d: bounding diameter about the centre */
   top = malloc(d.n * sizeof *top);
   if (!top) {

@@ -193,6 +193,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
   }
   if (bad < 0) return 0;
   if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 
   osp_opt_env env = {.threads = (int)threads, .progress = quiet || rank != 0 ? NULL : stderr, .mpi = mpi};
   int nthr = 1;

@@ -5,6 +5,8 @@
 #include "pour_arg.h"
 #include "shape_arg.h"
 
+#include "bench_bed.h"
+
 #include "ospack/config.h"
 #include "ospack/error.h"
 #include "ospack/fileio.h"
@@ -28,17 +30,35 @@ static void progress_line(void *ctx, double t, double ke, double h, double sps)
   fflush(stderr);
 }
 
+/* --write-initial: the inserted column, before the first step, as LAMMPS input (bench_bed.h) */
+typedef struct initial_ctx {
+  const char *prefix; //!< PREFIX.data, PREFIX.rigid
+  const char *shape;  //!< shape name for the comment line
+  uint64_t seed;
+} initial_ctx;
+
+static int write_initial(void *ctx, const osp_system *s)
+{
+  const initial_ctx *c = ctx;
+  char comment[512];
+  snprintf(comment, sizeof comment,
+           "ospack pour initial column: %d x %s, seed %llu, dt %.9e s, at rest", s->nbody,
+           c->shape, (unsigned long long)c->seed, s->dt);
+  return bench_write_lammps(s, c->prefix, comment);
+}
+
 static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
 {
   return json_pack("{s:I, s:f, s:f, s:f, s:[f,f,f], s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:s,"
-                   " s:f, s:f, s:f, s:f, s:f, s:f, s:I}",
+                   " s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:I}",
                    "seed", (json_int_t)seed, "phi", r->phi.phi, "phi_err", r->phi.phi_err,
                    "phi_com", r->phi.phi_com, "phi_thirds", r->phi.third[0], r->phi.third[1],
                    r->phi.third[2], "z_surface", r->phi.z_surface, "slab_lo", r->phi.z_lo,
                    "slab_hi", r->phi.z_hi, "d", r->phi.d, "particles", r->particles, "spheres",
                    r->spheres, "steps", (json_int_t)r->steps, "settled", r->settled,
                    "stop", r->settled ? "kinetic energy below threshold" : "time limit",
-                   "sim_time", r->sim_time, "dt", r->dt, "ke_per_particle", r->ke_per_particle,
+                   "sim_time", r->sim_time, "dt", r->dt, "t_fall", r->t_fall, "ke_per_particle",
+                   r->ke_per_particle, "ke_threshold", r->ke_threshold,
                    "wall_seconds", r->wall_seconds, "sphere_steps_per_second",
                    r->sphere_steps_per_second, "box", r->box, "neighbour_builds",
                    (json_int_t)r->neighbour_builds);
@@ -72,7 +92,7 @@ int cmd_pour(int argc, char **argv)
   pour_arg pa;
   pour_arg_defaults(&pa);
   long replicas = 1, threads = 0;
-  const char *json = NULL, *dump = NULL, *profile = NULL;
+  const char *json = NULL, *dump = NULL, *profile = NULL, *initial = NULL;
   int quiet = 0, timers = 0;
   cli_opt opts[SHAPE_ARG_NOPTS + POUR_ARG_NOPTS + 8];
   int nopts = 0;
@@ -86,6 +106,9 @@ int cmd_pour(int argc, char **argv)
       {"json", 0, CLI_STRING, &json, 1, 0, "FILE", "write the results as JSON", 0},
       {"dump", 0, CLI_STRING, &dump, 1, 0, "FILE", "write the final packing (LAMMPS dump text)", 0},
       {"profile", 0, CLI_STRING, &profile, 1, 0, "FILE", "write phi(z) as CSV", 0},
+      {"write-initial", 0, CLI_STRING, &initial, 1, 0, "PREFIX",
+       "write the inserted column (before the first step) as LAMMPS input: PREFIX.data and the "
+       "fix rigid/small infile PREFIX.rigid (first replica)", 0},
       {"timers", 0, CLI_FLAG, &timers, 0, 0, NULL, "print the step timer table", 0},
       {"quiet", 'q', CLI_FLAG, &quiet, 0, 0, NULL, "no progress line", 0},
   };
@@ -96,7 +119,9 @@ int cmd_pour(int argc, char **argv)
   if (json) bad += output_check(CMD, "json", json);
   if (dump) bad += output_check(CMD, "dump", dump);
   if (profile) bad += output_check(CMD, "profile", profile);
+  if (initial) bad += output_check(CMD, "write-initial", initial);
   if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   osp_params par = pa.par;
   osp_pour_config cfg = pa.cfg;
   long seed = pa.seed;
@@ -128,6 +153,11 @@ int cmd_pour(int argc, char **argv)
     osp_pour_config c = cfg;
     c.seed = (uint64_t)seed + (uint64_t)k;
     osp_sim **kp = (k == 0 && (dump || profile || timers)) ? &keep : NULL;
+    initial_ctx ic = {initial, shape.name, c.seed};
+    if (k == 0 && initial) {
+      c.on_start = write_initial;
+      c.on_start_ctx = &ic;
+    }
     status[k] = osp_pour_run(&shape, &par, &c, &res[k], kp);
     if (status[k]) snprintf(msg[k], sizeof msg[k], "%s", osp_error_message());
   }
@@ -168,13 +198,14 @@ int cmd_pour(int argc, char **argv)
       json_t *reps = json_array();
       for (int k = 0; k < K; k++) json_array_append_new(reps, result_json(&res[k], (unsigned long long)(seed + k)));
       json_t *o = json_pack("{s:s, s:i, s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:f, s:f, s:i, s:i,"
-                            " s:f, s:f, s:f, s:f, s:f, s:s, s:s, s:o}",
+                            " s:f, s:f, s:f, s:f, s:f, s:f, s:s, s:s, s:o}",
                             "shape", shape.name, "shape_spheres", shape.n, "phi", mean, "phi_err", err,
                             "phi_com", mc, "phi_com_err", errc, "particles", res[0].particles,
                             "spheres", res[0].spheres, "steps", (json_int_t)res[0].steps,
                             "settled", res[0].settled, "wall_seconds", wall,
                             "sphere_steps_per_second", sps / K, "replicas", K, "threads", nthr,
                             "stiffness", cfg.stiffness, "E", par.E * cfg.stiffness, "restitution", par.e,
+                            "alpha", res[0].alpha,
                             "dt", res[0].dt, "box", res[0].box, "compiler", OSP_COMPILER, "flags",
                             OSP_BUILD_FLAGS, "runs", reps);
       rc |= json_write_atomic(CMD, o, json);

@@ -225,6 +225,7 @@ int cmd_shape(int argc, char **argv)
     bad++;
   }
   if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 
   osp_shape *s = malloc(sizeof *s);
   if (!s) {

@@ -293,6 +293,7 @@ int cmd_sweep(int argc, char **argv)
   }
   bad += pour_arg_finish(CMD, &pa);
   if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 
   /* ---- the points */
   const int R = (int)replicas;

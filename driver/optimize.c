@@ -291,8 +291,39 @@ int osp_opt_check(const osp_opt_config *c)
     PROBLEM("replicas_incumbent = %d not in [0, 1000]", c->replicas_incumbent);
   if (c->incumbent_every < 1) PROBLEM("incumbent_every = %d is not positive", c->incumbent_every);
   if (c->pour.particles < 1) PROBLEM("particles = %d is not positive", c->pour.particles);
+  else if (c->pour.particles > 5000000) PROBLEM("particles = %d is more than 5000000", c->pour.particles);
   if (!(c->pour.stiffness > 0 && c->pour.stiffness <= 1))
     PROBLEM("stiffness = %g not in (0, 1]", c->pour.stiffness);
+  /* the pour and material settings within the ranges of the command line (a checkpoint holds
+   * them all: check_every = 0 would hang every pour, a NaN modulus fail it) */
+#define RANGE(name, v, lo, hi)                                                                 \
+  do {                                                                                         \
+    if (!((double)(v) >= (lo) && (double)(v) <= (hi)))                                         \
+      PROBLEM("%s = %g not in [%g, %g]", name, (double)(v), (double)(lo), (double)(hi));       \
+  } while (0)
+  const osp_params *pa = &c->par;
+  const osp_pour_config *pc = &c->pour;
+  RANGE("E", pa->E, 1e3, 1e13);
+  RANGE("nu", pa->nu, -0.99, 0.499);
+  RANGE("rho", pa->rho, 1, 1e5);
+  RANGE("e", pa->e, 0.01, 1);
+  RANGE("g", pa->g, 0.01, 1000);
+  RANGE("skin", pa->skin, 0, 10);
+  RANGE("dt", pa->dt, 0, 1);
+  RANGE("dt_frac", pa->dt_frac, 5, 1e4);
+  RANGE("v_impact", pa->v_impact, 0, 1e4);
+  RANGE("sort_every", pa->sort_every, 0, 1e6);
+  RANGE("cyl_R", pa->cyl_R, 0, 10);
+  RANGE("box", pc->box, 0, 10);
+  RANGE("box_d", pc->box_d, 1, 1000);
+  RANGE("phi_column", pc->phi_column, 0.01, 0.45);
+  RANGE("ke_threshold", pc->ke_threshold, 0, 1);
+  RANGE("t_max", pc->t_max, 1e-4, 1000);
+  RANGE("check_every", pc->check_every, 1, 1e7);
+  RANGE("max_overlap", pc->max_overlap, 1e-4, 1);
+  RANGE("phi_points", pc->phi_points, 1000, 1e10);
+  RANGE("use_ref", pc->use_ref, 0, 1);
+#undef RANGE
   if (c->has_x0 && c->spheres >= 1 && c->spheres <= OSP_OPT_MAX_SPHERES) {
     double u[OSP_OPT_MAX_PARAMS], p[OSP_OPT_MAX_PARAMS];
     if (osp_opt_encode(c, c->x0, u)) PROBLEM("%s", osp_error_message());
@@ -705,13 +736,17 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
     snprintf(msg, sizeof msg, "%s", osp_error_message());
     return OSP_ERROR(OSP_EFORMAT, "'%s': settings rejected: %s", path, msg);
   }
-  if (nrow < 0 || nrow > 100000000L) return OSP_ERROR(OSP_EFORMAT, "'%s': impossible history length", path);
+  /* counts are checked against what the rest of the file can hold before allocating */
+  if (nrow < 0 || nrow > 100000000L || (size_t)nrow * NCOL > osp_rec_room(r))
+    return OSP_ERROR(OSP_EFORMAT, "'%s': impossible history length %ld", path, nrow);
   OSP_TRY(grow_rows(o, nrow));
   o->nrow = nrow;
   osp_rec_get_d(r, "rows", o->rows, nrow * NCOL);
   long npop = osp_rec_get_1l(r, "npop");
   if (r->bad || npop < 0 || npop > 100L * c->population)
     return OSP_ERROR(OSP_EFORMAT, "'%s': bad or missing record '%s'", path, r->bad ? r->key : "npop");
+  if ((size_t)npop * (5 + (size_t)o->n) > osp_rec_room(r))
+    return OSP_ERROR(OSP_EFORMAT, "'%s': impossible population size %ld", path, npop);
   OSP_TRY(grow_pop(o, (int)npop));
   o->npop = (int)npop;
   if (osp_rec_get(r, "pop", npop) >= 0)
@@ -730,18 +765,9 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
   return OSP_OK;
 }
 
-static int load_checkpoint(osp_opt *o)
+/* Parse the whole checkpoint buf[0..len) (buf[len] == '\0') into o: both parts, both checksums. */
+static int parse_checkpoint(osp_opt *o, const char *buf, size_t len, const char *path)
 {
-  char path[4096];
-  join_path(path, sizeof path, o->dir, "checkpoint");
-  struct stat sb;
-  if (stat(path, &sb) != 0)
-    return OSP_ERROR(OSP_EIO, "cannot resume: '%s' not found (%s); is '%s' the --out directory of an "
-                              "ospack optimize run?",
-                     path, strerror(errno), o->dir);
-  char *buf = NULL;
-  size_t len = 0;
-  OSP_TRY(osp_read_file(path, CK_MAX_BYTES, &buf, &len));
   /* the optimizer part ends with the line "optimizer-end <16 hex>" */
   const char *mark = NULL;
   for (const char *q = buf; (q = strstr(q, CK_END " ")) != NULL; q++)
@@ -771,7 +797,6 @@ static int load_checkpoint(osp_opt *o)
       }
     }
   }
-  free(buf);
   if (st) return st;
   if (cmaes_dim(o->es) != o->n || cmaes_lambda(o->es) != o->c.population ||
       cmaes_generation(o->es) != o->nrow)
@@ -780,6 +805,23 @@ static int load_checkpoint(osp_opt *o)
                      path, cmaes_dim(o->es), cmaes_lambda(o->es), cmaes_generation(o->es), o->n,
                      o->c.population, o->nrow);
   return OSP_OK;
+}
+
+static int load_checkpoint(osp_opt *o)
+{
+  char path[4096];
+  join_path(path, sizeof path, o->dir, "checkpoint");
+  struct stat sb;
+  if (stat(path, &sb) != 0)
+    return OSP_ERROR(OSP_EIO, "cannot resume: '%s' not found (%s); is '%s' the --out directory of an "
+                              "ospack optimize run?",
+                     path, strerror(errno), o->dir);
+  char *buf = NULL;
+  size_t len = 0;
+  OSP_TRY(osp_read_file(path, CK_MAX_BYTES, &buf, &len));
+  int st = parse_checkpoint(o, buf, len, path);
+  free(buf);
+  return st;
 }
 
 /* ------------------------------------------------------------------------------------ */
@@ -892,6 +934,32 @@ int osp_opt_resume(osp_opt **out, const char *dir, const osp_opt_env *env)
     return st;
   }
   if (o->root && cmaes_stop(o->es)) o->stop = cmaes_stop(o->es);
+  *out = o;
+  return OSP_OK;
+}
+
+int osp_opt_load(osp_opt **out, const char *text, size_t len, const char *origin)
+{
+  if (!out || (!text && len)) return OSP_ERROR(OSP_EINVAL, "osp_opt_load: NULL argument");
+  *out = NULL;
+  if (!origin) origin = "<checkpoint>";
+  if (len > CK_MAX_BYTES) return OSP_ERROR(OSP_EFORMAT, "'%s' is larger than %zu bytes", origin, CK_MAX_BYTES);
+  char *buf = malloc(len + 1); /* the parser wants a terminated string */
+  if (!buf) return OSP_ERROR(OSP_ENOMEM, "optimize: out of memory");
+  if (len) memcpy(buf, text, len);
+  buf[len] = '\0';
+  osp_opt_config c;
+  osp_opt_defaults(&c);
+  osp_opt_env env = {.threads = 1, .progress = NULL, .mpi = 0};
+  osp_opt *o;
+  int st = opt_alloc(&o, &c, NULL, &env);
+  if (!st) {
+    st = parse_checkpoint(o, buf, len, origin);
+    if (st) osp_opt_free(&o);
+  }
+  free(buf);
+  if (st) return st;
+  if (cmaes_stop(o->es)) o->stop = cmaes_stop(o->es);
   *out = o;
   return OSP_OK;
 }

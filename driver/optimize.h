@@ -131,6 +131,12 @@ int osp_opt_create(osp_opt **o, const osp_opt_config *c, const char *dir, const 
  *  mean.json from the checkpoint. */
 int osp_opt_resume(osp_opt **o, const char *dir, const osp_opt_env *env);
 
+/** Read a checkpoint held in memory (text[0..len), the bytes of a checkpoint file; `origin`
+ *  names it in messages) exactly as osp_opt_resume reads the file, touching no file: for
+ *  inspecting a checkpoint (tests, the checkpoint fuzz target).  The state answers the
+ *  queries below; it has no directory, so do not pass it to osp_opt_run. */
+int osp_opt_load(osp_opt **o, const char *text, size_t len, const char *origin);
+
 /** Change the number of generations to run (e.g. extend a finished run); >= 1. */
 int osp_opt_set_generations(osp_opt *o, long generations);
 

@@ -256,6 +256,11 @@ void osp_rec_get_i(osp_rec_reader *r, const char *key, int *v, long cnt, int lo,
   }
 }
 
+size_t osp_rec_room(const osp_rec_reader *r)
+{
+  return r->s < r->end ? (size_t)(r->end - r->s) / 2 : 0;
+}
+
 int osp_rec_at_end(osp_rec_reader *r)
 {
   skip_ws(r);

@@ -100,6 +100,10 @@ long osp_rec_get_1l(osp_rec_reader *r, const char *key);
 void osp_rec_get_d(osp_rec_reader *r, const char *key, double *v, long cnt);
 void osp_rec_get_i(osp_rec_reader *r, const char *key, int *v, long cnt, int lo, int hi);
 
+/** The most values the rest of the text can still hold (each takes at least two bytes, a
+ *  separator and a digit): a loader refuses a count above it before allocating for it. */
+size_t osp_rec_room(const osp_rec_reader *r);
+
 /** Skip white space; 1 when nothing is left before the end. */
 int osp_rec_at_end(osp_rec_reader *r);
 

@@ -70,6 +70,10 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   res->t_contact = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, v);
   s->dt = par.dt > 0 ? par.dt : res->t_contact / par.dt_frac;
   double pe0 = potential_energy(s);
+  if (cfg->on_start && (st = cfg->on_start(cfg->on_start_ctx, s)) != 0) {
+    osp_system_destroy(&s);
+    return st;
+  }
   osp_sim *sim = NULL;
   st = osp_sim_create(&sim, s);
   if (st) {
@@ -116,6 +120,9 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   res->spheres = s->nsph;
   res->box = box;
   res->dt = s->dt;
+  res->t_fall = t_fall;
+  res->alpha = s->hertz.alpha;
+  res->ke_threshold = ke_thr;
   res->steps = s->step;
   res->sim_time = s->step * s->dt;
   res->settled = settled;

@@ -13,8 +13,10 @@
  * syntax (line and column from jansson, duplicate keys rejected), then the structure:
  * top-level object, "name" a string of at most 63 bytes, "spheres" a non-empty array of at
  * most OSP_SHAPE_MAX objects, each with "center" an array of exactly three numbers and
- * "radius" a number >= 0.  Messages start with the file name: "'x.json': spheres[2].radius
- * is negative (-1)".
+ * "radius" a number >= 0, and last the geometry: every derived size (volume, centre of
+ * mass, moments, extents) must be finite, which refuses spheres too large or too far apart
+ * for a double.  Messages start with the file name: "'x.json': spheres[2].radius is negative
+ * (-1)".
  *
  * Writing (osp_shape_write) emits the spheres in the principal frame, one per line, numbers
  * in the shortest form that reads back to the same double, and the derived keys (volume,
@@ -61,6 +63,23 @@ static const char *syntax_hint(const char *text, size_t len, const json_error_t 
   }
   if (strstr(e->text, "decode")) return " (not UTF-8 text)";
   return "";
+}
+
+/* 1 when every derived size of s is a finite number (spheres of 1e300 m give an infinite
+ * volume, centres 1e308 m apart a NaN centre of mass) */
+static int geometry_finite(const osp_shape *s)
+{
+  double v[] = {s->volume,     s->volume_err,   s->d_volume,    s->d_bounding,  s->aspect_ratio,
+                s->inertia[0], s->inertia[1],   s->inertia[2],  s->extent[0],   s->extent[1],
+                s->extent[2],  s->com_input[0], s->com_input[1], s->com_input[2]};
+  for (size_t k = 0; k < sizeof v / sizeof v[0]; k++)
+    if (!isfinite(v[k])) return 0;
+  for (int i = 0; i < s->n; i++)
+    if (!(isfinite(s->c[i][0]) && isfinite(s->c[i][1]) && isfinite(s->c[i][2]) && isfinite(s->r[i])))
+      return 0;
+  for (int k = 0; k < 3; k++)
+    if (!(isfinite(s->axes[k][0]) && isfinite(s->axes[k][1]) && isfinite(s->axes[k][2]))) return 0;
+  return 1;
 }
 
 int osp_shape_parse(osp_shape *s, const char *text, size_t len, const char *origin)
@@ -203,6 +222,11 @@ int osp_shape_parse(osp_shape *s, const char *text, size_t len, const char *orig
     char msg[900];
     snprintf(msg, sizeof msg, "%s", osp_error_message());
     st = OSP_ERROR(st, "'%s': %s", origin, msg);
+  } else if (!geometry_finite(s)) {
+    st = OSP_ERROR(OSP_ERANGE,
+                   "'%s': the spheres are too large or too far apart for double precision "
+                   "(volume %g m^3; lengths are in metres)",
+                   origin, s->volume);
   }
 done:
   json_decref(root);

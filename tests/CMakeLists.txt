@@ -23,3 +23,17 @@ foreach(src ${OSP_CLI_TESTS})
     set_tests_properties(${name} PROPERTIES LABELS long)
   endif()
 endforeach()
+
+# fuzz targets: libFuzzer binaries with -DOSP_FUZZ=ON, corpus replays (ctest) otherwise
+add_subdirectory(fuzz)
+
+# Open MPI's own start-up allocations are never freed (and come from plugins unloaded before
+# exit, so no suppression can name them): under the sanitizers the MPI test skips leak
+# detection; the same code paths are leak-checked by every other test.
+if(OSP_SANITIZE)
+  set_tests_properties(cli_optimize_mpi PROPERTIES ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0")
+endif()
+
+# valgrind cannot decode AVX-512: memcheck runs only in a portable build (-DOSP_NATIVE=OFF;
+# .ci/run makes one) and the script skips itself in a native one.
+set_tests_properties(cli_valgrind PROPERTIES ENVIRONMENT "OSP_BUILD_NATIVE=${OSP_NATIVE}")

@@ -38,6 +38,11 @@ typedef struct osp_pour_config {
    *  bed height [m], steps per second). */
   void (*progress)(void *ctx, double t, double ke, double height, double steps_per_s);
   void *progress_ctx;
+  /** Optional hook, called once after insertion and the choice of dt and before the first
+   *  step (bodies in insertion order, at rest; s->dt set), e.g. to write the initial column.
+   *  A non-zero return (an OSP status, message set) stops the pour with that status. */
+  int (*on_start)(void *ctx, const osp_system *s);
+  void *on_start_ctx;
 } osp_pour_config;
 
 void osp_pour_defaults(osp_pour_config *c);
@@ -48,10 +53,13 @@ typedef struct osp_pour_result {
   double box;           //!< lateral box side [m]
   double dt;            //!< time step [s]
   double t_contact;     //!< contact time used for dt [s]
+  double alpha;         //!< damping coefficient used for the restitution (hertz.h)
+  double t_fall;        //!< free-fall time of the column top; no settling check before it [s]
   double sim_time;      //!< simulated time [s]
   long steps;
   int settled;          //!< 1: KE threshold reached; 0: stopped at t_max
   double ke_per_particle; //!< at the end [J]
+  double ke_threshold;  //!< the settling threshold ke_threshold x m g d [J]
   double wall_seconds;  //!< whole pour (insertion to measurement)
   double step_seconds;  //!< in the step loop only
   double sphere_steps_per_second; //!< spheres x steps / step_seconds

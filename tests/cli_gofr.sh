@@ -75,6 +75,33 @@ else
   echo "skip: gnuplot not installed"
 fi
 
+# ---- --phi: the phi code of `ospack pour` (osp_phi_measure) on a dump.  On a pour's own dump it
+# gives the pour's phi and phi_com (the dump holds the same spheres; phi_com from the mol
+# centres and the union volume of the first body); on the fcc slab, about the crystal's
+# 16 pi / (3 b^3) = 0.5563 (the slab cuts the layers at arbitrary heights).
+"$OSPACK" pour --particles 120 --box-d 3 --t-max 0.3 --phi-points 20000 --seed 2 --quiet \
+  --json "$T/p.json" --dump "$T/p.dump" > /dev/null 2>&1 || bad "trimer pour for --phi failed"
+if "$OSPACK" gofr --dump "$T/p.dump" --phi --phi-points 20000 > "$T/phi.txt" 2> "$T/err.txt"; then
+  ok "gofr --phi without --out runs"
+else
+  bad "gofr --phi failed: $(cat "$T/err.txt")"
+fi
+want=$(awk '/^  "phi": / { p = $2 } /^  "phi_com": / { c = $2 } END { sub(",", "", p); sub(",", "", c); print p, c }' "$T/p.json")
+got=$(sed -n 's/.*phi = \([0-9.]*\) .*phi_com = \([0-9.]*\) .*/\1 \2/p' "$T/phi.txt")
+awk -v w="$want" -v g="$got" 'BEGIN { split(w, a, " "); split(g, b, " ");
+  exit !(b[1] != "" && sprintf("%.6f", a[1]) == b[1] && sprintf("%.6f", a[2]) == b[2]) }' \
+  && ok "--phi of a pour's dump = the pour's phi and phi_com ($got)" || bad "--phi '$got', pour '$want'"
+[ ! -e "$T/o6" ] && ! ls "$T" | grep -q '^gofr.csv$' && ok "--phi alone writes no files" || bad "--phi alone wrote files"
+"$OSPACK" gofr --dump "$T/fcc.dump" --phi --out "$T/o6" --no-plots > "$T/phi2.txt" 2>&1 \
+  && grep -q "phi = " "$T/phi2.txt" && [ -f "$T/o6/gofr.csv" ] && ok "--phi with --out: phi and g(r)" \
+  || bad "--phi with --out: $(cat "$T/phi2.txt")"
+fcc=$(sed -n 's/.*phi = \([0-9.]*\) .*/\1/p' "$T/phi2.txt")
+awk -v p="$fcc" 'BEGIN { d = p - 0.5563; if (d < 0) d = -d; exit !(p != "" && d < 0.03) }' \
+  && ok "--phi of the fcc slab $fcc ~ 0.5563" || bad "--phi of the fcc slab '$fcc'"
+awk 'NR == 4 { print 3; next } NR <= 12 { print }' "$T/fcc.dump" > "$T/thin3.dump"
+expect_fail "--phi of a bed too thin" "phi: the bed is too thin to measure phi" --dump "$T/thin3.dump" --phi
+expect_fail "--phi-points with --dump out of range" "out of range" --dump "$T/fcc.dump" --phi --phi-points 10
+
 # ---- bad input: exit 1, a message naming the problem, old results untouched
 cp "$T/o1/gofr.csv" "$T/before.csv"
 expect_fail "no --dump" "--dump FILE is required" --out "$T/o1"

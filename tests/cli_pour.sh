@@ -33,6 +33,40 @@ cmp -s "$T/a.dump" "$T/b.dump" && ok "same seed, same dump" || bad "same seed ga
 "$OSPACK" pour $tiny --seed 4 --dump "$T/c.dump" > /dev/null 2>&1
 cmp -s "$T/a.dump" "$T/c.dump" && bad "another seed gave the same dump" || ok "another seed, another dump"
 
+# --write-initial: the inserted column as LAMMPS input, before the first step (trimers: 3 spheres
+# a body, so 30 bodies, 90 atoms; the pour itself is a few steps of the falling column)
+"$OSPACK" pour --particles 30 --box-d 3 --t-max 0.01 --phi-points 1000 --quiet --write-initial "$T/init" \
+  > /dev/null 2> "$T/err" || bad "30-trimer pour with --write-initial: $(cat "$T/err")"
+atoms=$(awk '$2 == "atoms" { print $1; exit }' "$T/init.data" 2> /dev/null)
+rows=$(awk '/^Atoms/ { a = 1; next } /^Molecules/ { a = 0 } a && NF == 7' "$T/init.data" 2> /dev/null | wc -l)
+mols=$(awk '/^Molecules/ { m = 1; next } m && NF == 2 { print $2 }' "$T/init.data" 2> /dev/null | sort -un | wc -l)
+[ "$atoms" = 90 ] && [ "$rows" = 90 ] && [ "$mols" = 30 ] && ok "--write-initial data: 90 atoms in 30 molecules" \
+  || bad "--write-initial data: header '$atoms', $rows atom rows, $mols molecules"
+nb=$(sed -n '3p' "$T/init.rigid" 2> /dev/null)
+[ "$nb" = 30 ] && [ "$(awk 'NR > 3' "$T/init.rigid" | wc -l)" = 30 ] && ok "--write-initial rigid infile: 30 bodies" \
+  || bad "--write-initial rigid infile: '$nb'"
+# at rest: every body velocity and angular momentum in the infile is zero
+awk 'NR > 3 { for (k = 12; k <= 17; k++) if ($k != 0) exit 1 }' "$T/init.rigid" && ok "--write-initial column at rest" \
+  || bad "--write-initial: moving bodies"
+grep -q "ospack pour initial column: 30 x trimer, seed 1, dt" "$T/init.data" && ok "--write-initial comment line" \
+  || bad "--write-initial comment: $(head -1 "$T/init.data")"
+if "$OSPACK" pour $tiny --write-initial /nonexistent/dir/init > /dev/null 2> "$T/err"; then
+  bad "--write-initial into a missing directory accepted"
+elif grep -q "^ospack pour: --write-initial '/nonexistent/dir/init': directory '/nonexistent/dir' does not exist$" "$T/err" \
+     && [ "$(wc -l < "$T/err")" = 1 ]; then
+  ok "--write-initial into a missing directory refused before the pour: $(cat "$T/err")"
+else
+  bad "--write-initial into a missing directory: $(cat "$T/err")"
+fi
+mkdir "$T/adir"
+if "$OSPACK" pour $tiny --write-initial "$T/adir" > /dev/null 2> "$T/err"; then
+  bad "--write-initial naming a directory accepted"
+elif grep -q "is a directory" "$T/err" && [ "$(wc -l < "$T/err")" = 1 ]; then
+  ok "--write-initial naming a directory refused"
+else
+  bad "--write-initial naming a directory: $(cat "$T/err")"
+fi
+
 refuse() { # description, args...
   local d=$1; shift
   rm -f "$T/x.json"

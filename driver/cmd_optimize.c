@@ -37,7 +37,7 @@ static const char *const new_run_only[] = {
     "spheres",    "population", "seed",         "sigma0",     "volume",      "r-min",
     "overlap-max", "replicas-incumbent", "incumbent-every", "x0", "particles", "stiffness",
     "t-max",      "phi-points", "box-d",        "ke-threshold", "restitution", "dt-frac",
-    "check-every"};
+    "check-every", "uh"};
 
 /* "a,b,c" -> v[]; returns the count, or -1 (message printed) on a bad entry. */
 static int parse_list(const char *s, double *v, int cap)
@@ -93,7 +93,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
   osp_opt_config c;
   osp_opt_defaults(&c);
   long spheres = c.spheres, population = c.population, generations = c.generations, seed = 1;
-  long replicas = c.replicas_incumbent, every = c.incumbent_every, threads = 0;
+  long replicas = c.replicas_incumbent, every = c.incumbent_every, threads = 0, uh = c.uh_maxevals;
   long particles = c.pour.particles, points = c.pour.phi_points, check = c.pour.check_every;
   const char *out = NULL, *resume = NULL, *x0 = NULL;
   int quiet = 0;
@@ -110,6 +110,9 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
       {"overlap-max", 0, CLI_REAL, &c.overlap_max, 0.01, 0.99, "X", "upper bound of the overlaps [0.95]", 0},
       {"replicas-incumbent", 'K', CLI_INT, &replicas, 0, 1000, "K", "pours of the distribution mean per measurement (0 none) [4]", 0},
       {"incumbent-every", 0, CLI_INT, &every, 1, 1e8, "K", "measure the mean shape every K generations [1]", 0},
+      {"uh", 0, CLI_INT, &uh, 0, 1000, "K",
+       "uncertainty handling (UH-CMA-ES): re-pours measure the noise, and a candidate gets up to K "
+       "pours while noise dominates the ranking (0 off, 1 measure only) [0]", 0},
       {"x0", 0, CLI_STRING, &x0, 1, 0, "LIST", "start point r0,r1,theta1,phi1,o1,... (r in r_max, angles in rad) [random]", 0},
       {"threads", 't', CLI_INT, &threads, 0, 1024, "T", "OpenMP threads, one pour each (0 = OMP_NUM_THREADS) [0]", 0},
       {"particles", 'N', CLI_INT, &particles, 1, 5000000, "P", "particles per pour [900]", 0},
@@ -164,6 +167,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
     c.seed = (uint64_t)seed;
     c.replicas_incumbent = (int)replicas;
     c.incumbent_every = (int)every;
+    c.uh_maxevals = (int)uh;
     c.pour.particles = (int)particles;
     c.pour.phi_points = points;
     c.pour.check_every = (int)check;

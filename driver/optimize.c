@@ -51,7 +51,7 @@
 #endif
 
 #define CK_MAGIC "ospack-optimize-checkpoint"
-#define CK_VERSION 1
+#define CK_VERSION 2 /* 2: uh_maxevals; version 1 files are read as uh off */
 #define CK_END "optimizer-end"
 #define CK_MAX_BYTES ((size_t)1 << 30)
 #define NCOL 10 /* history columns */
@@ -169,6 +169,7 @@ void osp_opt_defaults(osp_opt_config *c)
   c->overlap_max = 0.95;
   c->replicas_incumbent = 4;
   c->incumbent_every = 1;
+  c->uh_maxevals = 0;
   osp_params_defaults(&c->par);
   osp_pour_defaults(&c->pour);
 }
@@ -289,6 +290,8 @@ int osp_opt_check(const osp_opt_config *c)
     PROBLEM("overlap_max = %g not in (0, 1)", c->overlap_max);
   if (c->replicas_incumbent < 0 || c->replicas_incumbent > 1000)
     PROBLEM("replicas_incumbent = %d not in [0, 1000]", c->replicas_incumbent);
+  if (c->uh_maxevals < 0 || c->uh_maxevals > 1000)
+    PROBLEM("uh_maxevals = %d not in [0, 1000]", c->uh_maxevals);
   if (c->incumbent_every < 1) PROBLEM("incumbent_every = %d is not positive", c->incumbent_every);
   if (c->pour.particles < 1) PROBLEM("particles = %d is not positive", c->pour.particles);
   else if (c->pour.particles > 5000000) PROBLEM("particles = %d is more than 5000000", c->pour.particles);
@@ -426,6 +429,15 @@ static int cmaes_start(osp_opt *o)
   p.seed = hash2(o->c.seed, 0x636d616573ULL); /* "cmaes" */
   p.maxiter = 1000000000L; /* the run's own generation budget governs */
   p.stagnation = 0;        /* a noisy objective "stagnates" by design; run what was asked */
+  if (o->c.uh_maxevals > 0) {
+    /* UH-CMA-ES with the evaluation treatment: the noise of a packing fraction is additive (it
+     * does not shrink near the optimum), where more pours per candidate help and a larger
+     * sigma does not (cmaes.h; `ospack bench cmaes`) */
+    p.uh = 1;
+    p.uh_alpha_sigma = 1;
+    p.uh_maxevals = o->c.uh_maxevals;
+    p.uh_mean = 1;
+  }
   return cmaes_init(&o->es, &p);
 }
 
@@ -478,6 +490,7 @@ static int write_checkpoint(osp_opt *o)
   osp_rec_put_1d(w, "stiffness", pc->stiffness);
   osp_rec_put_1l(w, "phi_points", pc->phi_points);
   osp_rec_put_1l(w, "use_ref", pc->use_ref);
+  osp_rec_put_1l(w, "uh_maxevals", c->uh_maxevals);
   osp_rec_put_1d(w, "wall", o->wall_before + (osp_wtime() - o->t_open));
   osp_rec_put_1l(w, "nrow", o->nrow);
   osp_rec_put_d(w, "rows", o->rows, o->nrow * NCOL);
@@ -610,6 +623,11 @@ static void log_config(osp_opt *o)
            c->overlap_max);
   log_line(o, "incumbent: %d pours of the distribution mean every %d generation(s)",
            c->replicas_incumbent, c->incumbent_every);
+  if (c->uh_maxevals > 0)
+    log_line(o, "uncertainty handling: re-pours measure the noise; up to %d pours per candidate",
+             c->uh_maxevals);
+  else
+    log_line(o, "uncertainty handling: off (one pour per candidate)");
   log_line(o, "pour: %d particles, box %g m / %g d_volume, stiffness %g, t_max %g s, ke_threshold %g, "
               "phi_points %ld, E %g Pa, nu %g, rho %g, e %g, dt_frac %g",
            c->pour.particles, c->pour.box, c->pour.box_d, c->pour.stiffness, c->pour.t_max,
@@ -684,7 +702,8 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
   osp_rec_reader_init(r, s, end);
   if (!osp_rec_get_word(r, CK_MAGIC))
     return OSP_ERROR(OSP_EFORMAT, "'%s' is not an ospack optimize checkpoint", path);
-  if (osp_rec_next_l(r) != CK_VERSION || r->bad)
+  long version = osp_rec_next_l(r);
+  if (r->bad || version < 1 || version > CK_VERSION)
     return OSP_ERROR(OSP_EFORMAT, "'%s': unsupported checkpoint version", path);
   osp_opt_config *c = &o->c;
   osp_opt_defaults(c);
@@ -728,6 +747,7 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
   pc->stiffness = osp_rec_get_1d(r, "stiffness");
   pc->phi_points = osp_rec_get_1l(r, "phi_points");
   pc->use_ref = (int)osp_rec_get_1l(r, "use_ref");
+  c->uh_maxevals = version >= 2 ? (int)osp_rec_get_1l(r, "uh_maxevals") : 0;
   o->wall_before = osp_rec_get_1d(r, "wall");
   long nrow = osp_rec_get_1l(r, "nrow");
   if (r->bad) return OSP_ERROR(OSP_EFORMAT, "'%s': bad or missing record '%s'", path, r->key);
@@ -1180,6 +1200,10 @@ static int one_generation(osp_opt *o, double *row)
     log_line(o, "generation %ld: %d evaluations (incumbent included), %.1f s each on average, %.1f s the "
                 "longest, %.1f s in all",
              g, npour, pour_sum / npour, pour_max, pour_sum);
+  if (c->uh_maxevals > 0)
+    log_line(o, "generation %ld: noise measure s = %.4g (> 0: noise dominates the ranking), %d pour(s) "
+                "per candidate next",
+             g, cmaes_noise_measure(o->es), cmaes_evals_per_candidate(o->es));
   if (!st && cmaes_generation(o->es) == gen0)
     st = OSP_ERROR(OSP_EFAILED, "CMA-ES stopped inside generation %ld (%s)", g,
                    cmaes_stop(o->es) ? cmaes_stop(o->es) : "?");

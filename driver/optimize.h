@@ -68,6 +68,9 @@ typedef struct osp_opt_config {
   double overlap_max;     //!< upper bound of the overlaps o_i (0.95)
   int replicas_incumbent; //!< K re-pours of the distribution mean (4; 0 = none)
   int incumbent_every;    //!< ... every this many generations (1)
+  int uh_maxevals;        //!< uncertainty handling (UH-CMA-ES evaluation treatment): pours of a
+                          //!< candidate grow up to this many while noise dominates the ranking
+                          //!< (0 = off, plain CMA-ES; 1 = measure the noise only)
   int has_x0;             //!< 1: start at x0; 0: uniformly random point in the box
   double x0[OSP_OPT_MAX_PARAMS]; //!< start parameter vector (shape.h convention, r in r_max)
   osp_params par;         //!< material and integration parameters of every pour

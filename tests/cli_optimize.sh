@@ -85,6 +85,20 @@ grep -q "completed 2 of 2" "$T/err" || fail "no note that the run had finished: 
 cmp -s <(head -3 "$T/b/history.csv" | cut -d, -f1-9) <(cut -d, -f1-9 "$T/a/history.csv") ||
   fail "extension changed the earlier rows"
 
+# ---- uncertainty handling: re-pours happen, the noise is logged, a resumed run is exact ----
+"$OSPACK" optimize --out "$T/u" ${TINY/--generations 2/--generations 3} --uh 3 -q 2> "$T/err" ||
+  fail "--uh run failed: $(cat "$T/err")"
+awk -F, 'NR == 2 && $2 <= 4 { bad = 1 } END { exit bad }' "$T/u/history.csv" ||
+  fail "--uh: generation 1 should re-pour some candidates: $(cat "$T/u/history.csv")"
+grep -q "noise measure s = " "$T/u/log.txt" || fail "--uh: the noise measure is not logged"
+"$OSPACK" optimize --out "$T/v" ${TINY/--generations 2/--generations 1} --uh 3 -q 2> "$T/err" ||
+  fail "--uh first part failed: $(cat "$T/err")"
+"$OSPACK" optimize --resume "$T/v" --generations 3 -q 2> "$T/err" || fail "--uh resume failed: $(cat "$T/err")"
+cmp -s <(cut -d, -f1-9 "$T/u/history.csv") <(cut -d, -f1-9 "$T/v/history.csv") ||
+  fail "--uh: the resumed history differs: $(diff "$T/u/history.csv" "$T/v/history.csv")"
+"$OSPACK" optimize --resume "$T/v" --uh 2 2> "$T/err" && fail "--uh accepted with --resume"
+grep -q -- "--uh cannot be given with --resume" "$T/err" || fail "--uh with --resume: $(cat "$T/err")"
+
 # ---- a corrupt checkpoint is refused with a clear message ----
 cp -r "$T/a" "$T/c"
 printf 'Z' | dd of="$T/c/checkpoint" bs=1 seek=300 conv=notrunc 2> /dev/null

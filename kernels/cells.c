@@ -148,7 +148,6 @@ void osp_neigh_destroy(osp_neigh **nlp)
   osp_free(&nl->pi);
   osp_free(&nl->tstart);
   osp_free(&nl->tlist);
-  osp_free(&nl->work);
   osp_free(&nl->pf);
   free(nl);
   *nlp = NULL;
@@ -243,15 +242,13 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
     osp_free(&nl->list);
     osp_free(&nl->pi);
     osp_free(&nl->tlist);
-    osp_free(&nl->work);
-    osp_free(&nl->pf);
+      osp_free(&nl->pf);
     nl->cap = total + total / 8 + 64;
     nl->list = osp_alloc(nl->cap, sizeof(int));
     nl->pi = osp_alloc(nl->cap, sizeof(int));
     nl->tlist = osp_alloc(nl->cap, sizeof(int));
-    nl->work = osp_alloc(nl->cap, sizeof(int));
     nl->pf = osp_alloc(3 * nl->cap, sizeof(double));
-    if (!nl->list || !nl->pi || !nl->tlist || !nl->work || !nl->pf) {
+    if (!nl->list || !nl->pi || !nl->tlist || !nl->pf) {
       nl->cap = 0;
       return OSP_ERROR(OSP_ENOMEM, "out of memory for %zu neighbour pairs", total);
     }

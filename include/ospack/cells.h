@@ -44,7 +44,6 @@ typedef struct osp_neigh {
   int *pi;            //!< [npairs] first member of each pair
   int *tstart;        //!< [n + 1] offsets into tlist by second member
   int *tlist;         //!< [npairs] pair indices grouped by second member
-  int *work;          //!< [npairs] scratch of the force loop (contact compaction)
   double *pf;         //!< [3 npairs] pair forces on the first member: x block, y block, z block
   size_t npairs;      //!< pairs listed
   size_t cap;         //!< allocated pairs

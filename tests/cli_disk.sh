@@ -26,6 +26,7 @@ leftovers() { ls -A "$M" "$@" | grep -E '\.tmp|~$' || true; }
 # ---- pour onto a full disk ----
 tiny="--shape sphere --particles 60 --box-d 2.5 --t-max 0.15 --phi-points 20000 --quiet"
 fill
+# (stdout apart from stderr here, so expect_fail, which merges them, does not serve)
 if "$OSPACK" pour $tiny --json "$M/a.json" --dump "$M/a.dump" > "$T/out" 2> "$T/err"; then
   bad "pour onto a full disk exited 0"
 else
@@ -46,12 +47,8 @@ TINY="--spheres 2 --population 4 --seed 5 --particles 60 --box-d 2.5 --stiffness
 "$OSPACK" optimize --out "$M/run" $TINY --generations 2 2> "$T/err" || bad "run on the tmpfs failed: $(cat "$T/err")"
 cp "$M/run/checkpoint" "$T/ck.good"
 fill
-if "$OSPACK" optimize --resume "$M/run" --generations 4 -q > "$T/out" 2> "$T/err"; then
-  bad "optimize onto a full disk exited 0"
-else
-  grep -q "No space left on device" "$T/err" && ok "optimize: full disk reported" ||
-    bad "optimize: message lacks 'No space left on device': $(cat "$T/err")"
-fi
+SUBCMD=optimize
+expect_fail "optimize: full disk reported" "No space left on device" --resume "$M/run" --generations 4 -q
 cmp -s "$M/run/checkpoint" "$T/ck.good" && ok "optimize: last good checkpoint kept" ||
   bad "optimize: the checkpoint changed on a full disk"
 [ -z "$(leftovers "$M/run")" ] && ok "optimize: no temporary file left" || bad "optimize: left $(leftovers "$M/run")"
@@ -70,20 +67,11 @@ fi
 # ---- a read-only file system ----
 cp "$M/run/checkpoint" "$T/ck.good"
 mount -o remount,ro "$M" || bad "cannot remount read-only"
-start=$(date +%s)
-if "$OSPACK" pour ${tiny/--t-max 0.15/--t-max 5} --json "$M/b.json" > "$T/out" 2> "$T/err"; then
-  bad "pour into a read-only directory exited 0"
-else
-  grep -q "Read-only file system" "$T/err" && ok "pour: read-only reported" ||
-    bad "pour: message lacks 'Read-only file system': $(cat "$T/err")"
-  grep -q "^seed" "$T/out" && bad "pour: simulated before refusing the output" || ok "pour: refused before simulating"
-fi
-if "$OSPACK" optimize --resume "$M/run" --generations 6 -q > "$T/out" 2> "$T/err"; then
-  bad "optimize --resume on a read-only directory exited 0"
-else
-  grep -q "Read-only file system" "$T/err" && ok "optimize: read-only reported" ||
-    bad "optimize: message lacks 'Read-only file system': $(cat "$T/err")"
-fi
+SUBCMD=pour
+expect_fail "pour: read-only reported" "Read-only file system" ${tiny/--t-max 0.15/--t-max 5} --json "$M/b.json"
+grep -q "^seed" "$T/err.txt" && bad "pour: simulated before refusing the output" || ok "pour: refused before simulating"
+SUBCMD=optimize
+expect_fail "optimize: read-only reported" "Read-only file system" --resume "$M/run" --generations 6 -q
 cmp -s "$M/run/checkpoint" "$T/ck.good" && ok "optimize: checkpoint unchanged on a read-only file system" ||
   bad "optimize: checkpoint changed"
 echo "cli_disk: $fails failure(s)"

@@ -28,10 +28,10 @@ echo "uninterrupted run: $GENS generations in $dur s"
 ckgen() { awk '$1 == "nrow" { print $3 }' "$T/b/checkpoint" 2> /dev/null; }
 kill_random() {
   local delay pid gen waited=0
-  delay=$(awk -v r="$RANDOM" -v g="$gen_s" 'BEGIN { printf "%.2f", 1.0 * g * r / 32767 }')
+  delay=$(awk -v r="$RANDOM" -v g="$gen_s" 'BEGIN { printf "%.2f", g * r / 32767 }')
   "$@" > /dev/null 2>&1 &
   pid=$!
-  while kill -0 "$pid" 2> /dev/null && [ "$(ckgen)" = "" -o "$(ckgen)" -le "$CK" ] 2> /dev/null; do
+  while kill -0 "$pid" 2> /dev/null && gen=$(ckgen) && [ "$gen" = "" -o "$gen" -le "$CK" ] 2> /dev/null; do
     sleep 0.05
     waited=$((waited + 1))
     [ "$waited" -lt 2400 ] || fail "no new generation within 120 s"
@@ -49,7 +49,7 @@ kill_random() {
 consistent() {
   local rows ck
   rows=$(($(wc -l < "$T/b/history.csv") - 1))
-  ck=$(awk '$1 == "nrow" { print $3 }' "$T/b/checkpoint")
+  ck=$(ckgen)
   echo "  checkpoint at generation $ck, history.csv has $rows rows"
   [ -n "$ck" ] || fail "no readable checkpoint after the kill"
   [ "$rows" -eq "$ck" ] || [ "$rows" -eq $((ck - 1)) ] || fail "history.csv ($rows rows) disagrees with the checkpoint ($ck)"

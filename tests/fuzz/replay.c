@@ -7,6 +7,9 @@
  * trips a sanitizer in a -DOSP_SANITIZE=ON build) and ctest reports the failure.  The
  * replay runs under a 2 GiB address-space limit, so an input that makes a reader allocate
  * gigabytes shows up too (the targets treat "out of memory" as a failure). */
+#include "ospack/error.h"
+#include "ospack/fileio.h"
+
 #include <dirent.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -24,39 +27,18 @@
 int LLVMFuzzerInitialize(int *argc, char ***argv) __attribute__((weak));
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
+/* the largest input replayed (libFuzzer's default -max_len is far smaller) */
+#define REPLAY_MAX_BYTES ((size_t)64 << 20)
+
 static int run_file(const char *path)
 {
-  FILE *fp = fopen(path, "rb");
-  if (!fp) {
-    fprintf(stderr, "replay: cannot open '%s'\n", path);
+  char *buf = NULL;
+  size_t len = 0;
+  if (osp_read_file(path, REPLAY_MAX_BYTES, &buf, &len)) {
+    fprintf(stderr, "replay: %s\n", osp_error_message());
     return 1;
   }
-  size_t cap = 4096, len = 0;
-  unsigned char *buf = malloc(cap);
-  for (;;) {
-    if (!buf) break;
-    if (len == cap) {
-      unsigned char *nb = realloc(buf, 2 * cap);
-      if (!nb) {
-        free(buf);
-        buf = NULL;
-        break;
-      }
-      buf = nb;
-      cap *= 2;
-    }
-    size_t got = fread(buf + len, 1, cap - len, fp);
-    len += got;
-    if (got == 0) break;
-  }
-  int err = ferror(fp);
-  fclose(fp);
-  if (!buf || err) {
-    free(buf);
-    fprintf(stderr, "replay: cannot read '%s'\n", path);
-    return 1;
-  }
-  LLVMFuzzerTestOneInput(buf, len);
+  LLVMFuzzerTestOneInput((const uint8_t *)buf, len);
   free(buf);
   return 0;
 }
@@ -89,6 +71,7 @@ static long run_dir(const char *dir)
     if (!(names[n] = malloc(l))) break;
     snprintf(names[n++], l, "%s/%s", dir, e->d_name);
   }
+  const int short_of_memory = e != NULL; /* the loop stopped before the end of the directory */
   closedir(d);
   qsort(names, n, sizeof *names, cmp_name);
   long count = 0;
@@ -102,7 +85,8 @@ static long run_dir(const char *dir)
     free(names[i]);
   }
   free(names);
-  return bad ? -1 : count;
+  if (short_of_memory) fprintf(stderr, "replay: out of memory listing '%s'\n", dir);
+  return bad || short_of_memory ? -1 : count;
 }
 
 int main(int argc, char **argv)

@@ -23,6 +23,7 @@
 #include "bench_threads.h"
 #include "harness.h"
 
+#include "ospack/contact.h"
 #include "ospack/error.h"
 #include "ospack/fileio.h"
 #include "ospack/timer.h"
@@ -195,8 +196,12 @@ static int suite_run(const bench_opts *o, const bench_template *t, bench_table *
     r.median = bench_median(sec, reps);
     r.sphere_steps_per_second = r.items / r.median;
     bench_table_add(tab, &r);
-    printf("neighbour_builds: %ld\nkinetic_energy_j: %.6e\n", sim->nl->builds,
-           osp_system_kinetic_energy(s));
+    long cands = 0;
+    for (int u = 0; u < sim->nl->xnt; u++) cands += sim->nl->cn[u] - sim->nl->cx[u];
+    printf("neighbour_builds: %ld\ncandidate_scans: %ld\nlisted_pairs_per_sphere: %.3f\n"
+           "candidates_per_sphere: %.3f\ncontacts_per_sphere: %.3f\nkinetic_energy_j: %.6e\n",
+           sim->nl->builds, sim->scans, (double)sim->nl->npairs / s->nsph, (double)cands / s->nsph,
+           (double)osp_contact_count(s, sim->nl) / s->nsph, osp_system_kinetic_energy(s));
     osp_sim_print_timers(sim, stdout);
     printf("sphere_steps_per_second: %.6e\n", r.sphere_steps_per_second);
   }

@@ -163,7 +163,19 @@ void osp_neigh_destroy(osp_neigh **nlp)
   osp_free(&nl->pi);
   osp_free(&nl->tstart);
   osp_free(&nl->tlist);
-  osp_free(&nl->pf);
+  osp_free(&nl->xsplit);
+  osp_free(&nl->xstart);
+  osp_free(&nl->xk);
+  osp_free(&nl->pk);
+  for (int t = 0; t < nl->xcap_t; t++) {
+    osp_free(&nl->ci[t]);
+    osp_free(&nl->cj[t]);
+  }
+  free(nl->ci);
+  free(nl->cj);
+  free(nl->ccap);
+  free(nl->cn);
+  free(nl->cx);
   free_cell_copies(nl);
   for (int t = 0; t < nl->nbuf; t++) free(nl->buf[t]);
   free(nl->buf);
@@ -385,13 +397,11 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
           osp_free(&nl->list);
           osp_free(&nl->pi);
           osp_free(&nl->tlist);
-          osp_free(&nl->pf);
           nl->cap = total + total / 8 + 64;
           nl->list = osp_alloc(nl->cap, sizeof(int));
           nl->pi = osp_alloc(nl->cap, sizeof(int));
           nl->tlist = osp_alloc(nl->cap, sizeof(int));
-          nl->pf = osp_alloc(3 * nl->cap, sizeof(double));
-          if (!nl->list || !nl->pi || !nl->tlist || !nl->pf) {
+          if (!nl->list || !nl->pi || !nl->tlist) {
             nl->cap = 0;
             fail = 3;
           }
@@ -425,8 +435,10 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
 
 size_t osp_neigh_bytes(const osp_neigh *nl)
 {
-  size_t b = 2 * (size_t)nl->cap_n * sizeof(int) + nl->cap * (3 * sizeof(int) + 3 * sizeof(double)) +
+  size_t b = 2 * (size_t)nl->cap_n * sizeof(int) + nl->cap * 3 * sizeof(int) + nl->xcap * sizeof(int) +
              (size_t)nl->cap_g * (4 * sizeof(double) + 2 * sizeof(int));
   for (int t = 0; t < nl->nbuf; t++) b += nl->bufcap[t] * sizeof(int);
+  for (int t = 0; t < nl->xcap_t; t++) b += nl->ccap[t] * 2 * sizeof(int);
+  b += (size_t)nl->cap_pk * 8 * sizeof(double);
   return b;
 }

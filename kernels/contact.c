@@ -1,117 +1,462 @@
 /** \file contact.c  Vectorised frictionless Hertz pair forces (see hertz.h for the law).
  *
- * The loop runs flat over the pairs of the half neighbour list (each pair once), not over
- * each sphere's short neighbour block: with ~4 pairs per sphere a per-sphere SIMD loop would
- * leave most lanes of an 8-wide vector idle.  Three passes, all inside one parallel region:
- *   A. every thread takes a contiguous range of pairs and, block by block (OSP_PAIR_BLOCK
- *      pairs), zeroes their force slots and compacts the indices of the pairs that overlap
- *      (|d| < ri + rj) into a block-local list: ~half of the listed pairs in a settled bed;
- *   B. right after, on the same block, the Hertz force of each overlapping pair, `omp simd`
- *      over the compacted indices (gathers of i and j data, still in L1 from pass A), written
- *      to the pair-force buffer pf[k].  Blocking A and B (instead of two sweeps over all pairs
- *      with a list of compacted indices as long as the pair list) made the pair loop 1.23x
- *      faster at 30,000 and 1.34x at 100,000 trimers, where that list and the gathered data
- *      left the caches between the sweeps (perf/README.md);
- *   C. each sphere sums the forces of its pairs as first member (+) and as second member
- *      (-, through the transposed index), in list order.
- * Every pair force is computed from the pair alone and every sum runs in a fixed order, so
- * the result does not depend on the number of threads.  No branch in the pass-B body: the
- * no-attraction clamp is a select.
+ * Two levels of lists.  The neighbour list (cells.c) holds every pair within ri + rj + skin;
+ * from it osp_contact_candidates keeps the pairs within ri + rj + skin2 (skin2 < skin: the
+ * "candidates", about 1.3 times the overlapping pairs), and osp_contact_forces_cached runs over
+ * the candidates only, step after step, until a sphere has moved skin2/2 (sim.c decides).  A
+ * candidate that does not overlap gets an exact zero force (the Hertz law vanishes with the
+ * overlap), so no per-step test is needed and the result is the same, bit for bit, as over
+ * the overlapping pairs alone.
  *
- * Work per listed pair, pass A: 8 loads (x y z r of i and j, gathered), 13 flops.  Per
- * overlapping pair, pass B: 16 gathered loads + 2 index loads, 3 stores (24 B), ~48 flops
- * including 4 sqrt and 2 divisions; pass C: 2 x 24 B loaded per pair.
+ * The candidate scan (pass A) runs `omp simd` over blocks of OSP_PAIR_BLOCK listed pairs (a
+ * flag per pair, gathers of x y z r of both members), then compacts the block's candidates'
+ * members with a scalar branch-free loop.  The force loop (pass B) works on a block of
+ * candidates, ~48 flops with 4 sqrt and 3 divisions per pair, results to a block buffer in L1;
+ * then S scatters them, +f on i and -f on j, in pair order.  A sphere's forces are thus summed
+ * from 0 in the order of the pairs that hold it: first those where it is the second member
+ * (they come earlier in the list, since i < j), then its own.
+ *
+ * Pass B has two forms.  Portable: `omp simd` with 16 gathers per pair from the system's
+ * arrays (x y z r vx vy vz invm of both members).  With AVX-512: the eight values of each
+ * sphere are first packed into one 64-byte row (one cache line, written once per call), and
+ * eight pairs at a time load 16 rows and transpose them in registers (24 shuffles per 8 x 8
+ * block) instead of gathering 128 doubles: the gathers were ~3/4 of the loop's time.  Both
+ * forms do the same operations in the same order (no FMA contraction in this build), so they
+ * agree bit for bit (tests/test_contact.c).
+ *
+ * Threads: thread t owns the spheres [s_t, s_t+1), chosen so that each holds about the same
+ * number of listed pairs, and writes only their forces.  Its candidates are first its "cross"
+ * pairs, those of lower threads whose second member it owns (earlier in pair order than all
+ * its own; recomputed by it, with only their -f applied), then its own pairs, of which it skips
+ * the -f on second members above its range (the next thread's cross pairs).  Every sphere
+ * receives the same contributions in the same order as on one thread: the result does not
+ * depend on the number of threads.  The thread plan (ranges and cross pairs) is made once per
+ * neighbour build and thread count.
  */
 #include "ospack/real.h"
 #include "ospack/contact.h"
 
-#include <math.h>
+#include "ospack/alloc.h"
+#include "ospack/error.h"
 
-/* pairs per block of passes A and B: the block's gathered positions stay in L1 between them */
+#include <math.h>
+#include <stdlib.h>
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
+/* pairs per block: the block's gathered data stay in L1 between its passes */
 #define OSP_PAIR_BLOCK 256
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
-void osp_contact_forces(osp_system *s, const osp_neigh *nl)
+typedef struct pair_ctx {
+  const double *restrict x, *restrict y, *restrict z, *restrict r;
+  const double *restrict vx, *restrict vy, *restrict vz, *restrict invm;
+  double *restrict fx, *restrict fy, *restrict fz;
+  double lx, ly, ilx, ily, c43E, alpha;
+  double *restrict pk; //!< [8 n] x y z r vx vy vz invm of each sphere: one cache line (AVX-512 path)
+} pair_ctx;
+
+int osp_contact_packed = 1;
+
+static pair_ctx make_ctx(osp_system *s)
 {
-  const double *restrict x = s->x, *restrict y = s->y, *restrict z = s->z;
-  const double *restrict vx = s->vx, *restrict vy = s->vy, *restrict vz = s->vz;
-  const double *restrict r = s->r, *restrict invm = s->invm;
-  double *restrict fx = s->fx, *restrict fy = s->fy, *restrict fz = s->fz;
-  const int *restrict I = nl->pi, *restrict J = nl->list;
-  const int *restrict start = nl->start, *restrict ts = nl->tstart, *restrict tl = nl->tlist;
-  const long P = (long)nl->npairs;
-  double *restrict pfx = nl->pf, *restrict pfy = nl->pf + P, *restrict pfz = nl->pf + 2 * P;
-  const int n = s->nsph;
-  const double lx = s->periodic ? s->lx : 0.0, ly = s->periodic ? s->ly : 0.0;
-  const double ilx = s->periodic ? 1.0 / s->lx : 0.0, ily = s->periodic ? 1.0 / s->ly : 0.0;
-  const double c43E = (4.0 / 3.0) * s->hertz.E_star, alpha = s->hertz.alpha;
-#pragma omp parallel if (n > OSP_PAR_MIN)
-  {
+  pair_ctx c = {s->x, s->y, s->z, s->r, s->vx, s->vy, s->vz, s->invm, s->fx, s->fy, s->fz,
+                s->periodic ? s->lx : 0.0, s->periodic ? s->ly : 0.0,
+                s->periodic ? 1.0 / s->lx : 0.0, s->periodic ? 1.0 / s->ly : 0.0,
+                (4.0 / 3.0) * s->hertz.E_star, s->hertz.alpha, NULL};
+  return c;
+}
+
+/* Threads for a system of n spheres. */
+static int team_size(int n)
+{
 #ifdef _OPENMP
-    const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-#else
-    const int t = 0, nt = 1;
+  if (n > OSP_PAR_MIN) return omp_get_max_threads();
 #endif
-    const long k0 = P * t / nt, k1 = P * (t + 1) / nt;
-    int ci[OSP_PAIR_BLOCK];
-    for (long kb = k0; kb < k1; kb += OSP_PAIR_BLOCK) {
-      const long ke = kb + OSP_PAIR_BLOCK < k1 ? kb + OSP_PAIR_BLOCK : k1;
-      int m = 0;
-      for (long k = kb; k < ke; k++) { /* A: zero and compact */
-        const int i = I[k], j = J[k];
-        double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
-        dx -= lx * rint(dx * ilx);
-        dy -= ly * rint(dy * ily);
-        const double rc = r[i] + r[j];
-        pfx[k] = 0.0;
-        pfy[k] = 0.0;
-        pfz[k] = 0.0;
-        ci[m] = (int)k;
-        m += dx * dx + dy * dy + dz * dz < rc * rc;
-      }
+  (void)n;
+  return 1;
+}
+
+#ifdef __AVX512F__
+/* Rows r[0..7] (8 doubles each) to columns c[0..7]: c[k] holds element k of every row. */
+static inline void transpose8(const __m512d r[8], __m512d c[8])
+{
+  __m512d t[8], u[8];
+  for (int k = 0; k < 4; k++) {
+    t[2 * k] = _mm512_unpacklo_pd(r[2 * k], r[2 * k + 1]);     /* elements 0 2 4 6 of a row pair */
+    t[2 * k + 1] = _mm512_unpackhi_pd(r[2 * k], r[2 * k + 1]); /* elements 1 3 5 7 */
+  }
+  for (int k = 0; k < 2; k++) { /* k = 0: even elements, 1: odd */
+    u[4 * k] = _mm512_shuffle_f64x2(t[k], t[2 + k], 0x88);     /* elements 0, 4 (or 1, 5) of rows 0-3 */
+    u[4 * k + 1] = _mm512_shuffle_f64x2(t[k], t[2 + k], 0xdd); /* elements 2, 6 (or 3, 7) */
+    u[4 * k + 2] = _mm512_shuffle_f64x2(t[4 + k], t[6 + k], 0x88); /* the same of rows 4-7 */
+    u[4 * k + 3] = _mm512_shuffle_f64x2(t[4 + k], t[6 + k], 0xdd);
+  }
+  for (int k = 0; k < 2; k++) {
+    c[k] = _mm512_shuffle_f64x2(u[4 * k], u[4 * k + 2], 0x88);
+    c[4 + k] = _mm512_shuffle_f64x2(u[4 * k], u[4 * k + 2], 0xdd);
+    c[2 + k] = _mm512_shuffle_f64x2(u[4 * k + 1], u[4 * k + 3], 0x88);
+    c[6 + k] = _mm512_shuffle_f64x2(u[4 * k + 1], u[4 * k + 3], 0xdd);
+  }
+}
+
+/* Pass B on 8 pairs from the packed rows: the same operations, in the same order, as the
+ * `omp simd` loop (no FMA contraction), so the two paths agree bit for bit. */
+static inline void force8(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
+                          double *restrict fbx, double *restrict fby, double *restrict fbz)
+{
+  __m512d ri_[8], rj_[8], a[8], b[8];
+  for (int k = 0; k < 8; k++) {
+    ri_[k] = _mm512_load_pd(c->pk + 8 * (size_t)ib[k]);
+    rj_[k] = _mm512_load_pd(c->pk + 8 * (size_t)jb[k]);
+  }
+  transpose8(ri_, a);
+  transpose8(rj_, b);
+  const __m512d zero = _mm512_setzero_pd();
+  const int rn = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
+  __m512d dx = _mm512_sub_pd(a[0], b[0]), dy = _mm512_sub_pd(a[1], b[1]), dz = _mm512_sub_pd(a[2], b[2]);
+  dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(c->lx),
+                                       _mm512_roundscale_pd(_mm512_mul_pd(dx, _mm512_set1_pd(c->ilx)), rn)));
+  dy = _mm512_sub_pd(dy, _mm512_mul_pd(_mm512_set1_pd(c->ly),
+                                       _mm512_roundscale_pd(_mm512_mul_pd(dy, _mm512_set1_pd(c->ily)), rn)));
+  const __m512d rc = _mm512_add_pd(a[3], b[3]);
+  const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                                   _mm512_mul_pd(dz, dz));
+  const __m512d d = _mm512_add_pd(_mm512_sqrt_pd(d2), _mm512_set1_pd(1e-300));
+  const __m512d delta = _mm512_sub_pd(rc, d);
+  const __m512d dp = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(delta, zero, _CMP_GT_OQ), zero, delta);
+  const __m512d inv_d = _mm512_div_pd(_mm512_set1_pd(1.0), d);
+  __m512d vn = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(_mm512_sub_pd(b[4], a[4]), dx),
+                                           _mm512_mul_pd(_mm512_sub_pd(b[5], a[5]), dy)),
+                             _mm512_mul_pd(_mm512_sub_pd(b[6], a[6]), dz));
+  vn = _mm512_mul_pd(vn, inv_d);
+  const __m512d kn = _mm512_mul_pd(_mm512_set1_pd(c->c43E),
+                                   _mm512_sqrt_pd(_mm512_div_pd(_mm512_mul_pd(a[3], b[3]), rc)));
+  const __m512d ms = _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_add_pd(a[7], b[7]));
+  const __m512d sd = _mm512_sqrt_pd(dp);
+  __m512d f = _mm512_add_pd(
+      _mm512_mul_pd(_mm512_mul_pd(kn, dp), sd),
+      _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(c->alpha), _mm512_sqrt_pd(_mm512_mul_pd(_mm512_mul_pd(ms, kn), sd))),
+                    vn));
+  f = _mm512_maskz_mul_pd(_mm512_cmp_pd_mask(f, zero, _CMP_GT_OQ), f, inv_d);
+  _mm512_storeu_pd(fbx, _mm512_mul_pd(f, dx));
+  _mm512_storeu_pd(fby, _mm512_mul_pd(f, dy));
+  _mm512_storeu_pd(fbz, _mm512_mul_pd(f, dz));
+}
+#endif
+
+/* Pass B on np pairs (ib[q], jb[q]), `omp simd` over gathers from the arrays of the system:
+ * the force on the first member, to fb. */
+static void force_soa(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
+                      int np, double *restrict fbx, double *restrict fby, double *restrict fbz)
+{
+  const double *restrict x = c->x, *restrict y = c->y, *restrict z = c->z, *restrict r = c->r;
+  const double *restrict vx = c->vx, *restrict vy = c->vy, *restrict vz = c->vz;
+  const double *restrict invm = c->invm;
+  const double lx = c->lx, ly = c->ly, ilx = c->ilx, ily = c->ily;
+  const double c43E = c->c43E, alpha = c->alpha;
 #pragma omp simd
-      for (int q = 0; q < m; q++) { /* B: forces of the overlapping pairs */
-        const int k = ci[q], i = I[k], j = J[k];
-        double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
-        dx -= lx * rint(dx * ilx);
-        dy -= ly * rint(dy * ily);
-        const double ri = r[i], rj = r[j], rc = ri + rj;
-        const double d = sqrt(dx * dx + dy * dy + dz * dz) + 1e-300; /* no 1/0 */
-        const double delta = rc - d;
-        const double dp = delta > 0.0 ? delta : 0.0;
-        const double inv_d = 1.0 / d;
-        /* closing speed along n = (xi - xj)/d */
-        const double vn = ((vx[j] - vx[i]) * dx + (vy[j] - vy[i]) * dy + (vz[j] - vz[i]) * dz) * inv_d;
-        const double kn = c43E * sqrt(ri * rj / rc);
-        const double ms = 1.0 / (invm[i] + invm[j]);
-        const double sd = sqrt(dp);
-        double f = kn * dp * sd + alpha * sqrt(ms * kn * sd) * vn;
-        f = f > 0.0 ? f * inv_d : 0.0;
-        pfx[k] = f * dx;
-        pfy[k] = f * dy;
-        pfz[k] = f * dz;
-      }
+  for (int q = 0; q < np; q++) {
+    const int i = ib[q], j = jb[q];
+    double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
+    dx -= lx * rint(dx * ilx);
+    dy -= ly * rint(dy * ily);
+    const double ri = r[i], rj = r[j], rc = ri + rj;
+    const double d = sqrt(dx * dx + dy * dy + dz * dz) + 1e-300; /* no 1/0 */
+    const double delta = rc - d;
+    const double dp = delta > 0.0 ? delta : 0.0;
+    const double inv_d = 1.0 / d;
+    /* closing speed along n = (xi - xj)/d */
+    const double vn = ((vx[j] - vx[i]) * dx + (vy[j] - vy[i]) * dy + (vz[j] - vz[i]) * dz) * inv_d;
+    const double kn = c43E * sqrt(ri * rj / rc);
+    const double ms = 1.0 / (invm[i] + invm[j]);
+    const double sd = sqrt(dp);
+    double f = kn * dp * sd + alpha * sqrt(ms * kn * sd) * vn;
+    f = f > 0.0 ? f * inv_d : 0.0; /* 0 when apart: dp = 0 */
+    fbx[q] = f * dx;
+    fby[q] = f * dy;
+    fbz[q] = f * dz;
+  }
+}
+
+#ifdef __AVX512F__
+/* Pass B from the packed rows, 8 pairs at a time; the tail padded with its last pair. */
+static void force_packed(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
+                         int np, double *restrict fbx, double *restrict fby, double *restrict fbz)
+{
+  int q = 0;
+  for (; q + 8 <= np; q += 8) force8(c, ib + q, jb + q, fbx + q, fby + q, fbz + q);
+  if (q < np) {
+    int it[8], jt[8];
+    double tx[8], ty[8], tz[8];
+    for (int k = 0; k < 8; k++) {
+      it[k] = ib[q + k < np ? q + k : np - 1];
+      jt[k] = jb[q + k < np ? q + k : np - 1];
     }
-#pragma omp barrier
-#pragma omp for schedule(static)
-    for (int i = 0; i < n; i++) { /* C: per-sphere sums in a fixed order */
-      double ax = 0.0, ay = 0.0, az = 0.0;
-      for (int k = start[i]; k < start[i + 1]; k++) {
-        ax += pfx[k];
-        ay += pfy[k];
-        az += pfz[k];
-      }
-      for (int p = ts[i]; p < ts[i + 1]; p++) {
-        const int k = tl[p];
-        ax -= pfx[k];
-        ay -= pfy[k];
-        az -= pfz[k];
-      }
-      fx[i] = ax;
-      fy[i] = ay;
-      fz[i] = az;
+    force8(c, it, jt, tx, ty, tz);
+    for (int k = 0; q + k < np; k++) {
+      fbx[q + k] = tx[k];
+      fby[q + k] = ty[k];
+      fbz[q + k] = tz[k];
     }
   }
+}
+#endif
+
+/* Forces of the np pairs (ib[q], jb[q]): +f on the first member when `first` is set, -f on
+ * the second member when it is below jend. */
+static void pair_block(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
+                       int np, int first, int jend)
+{
+  double *restrict fx = c->fx, *restrict fy = c->fy, *restrict fz = c->fz;
+  double fbx[OSP_PAIR_BLOCK], fby[OSP_PAIR_BLOCK], fbz[OSP_PAIR_BLOCK];
+#ifdef __AVX512F__
+  if (c->pk) force_packed(c, ib, jb, np, fbx, fby, fbz);
+  else
+#endif
+    force_soa(c, ib, jb, np, fbx, fby, fbz);
+  for (int q = 0; q < np; q++) { /* S: scatter in pair order */
+    const int i = ib[q], j = jb[q];
+    if (first) {
+      fx[i] += fbx[q];
+      fy[i] += fby[q];
+      fz[i] += fbz[q];
+    }
+    if (j < jend) {
+      fx[j] -= fbx[q];
+      fy[j] -= fby[q];
+      fz[j] -= fbz[q];
+    }
+  }
+}
+
+/* Pass A on np pairs (ib[q], jb[q]): append those within ri + rj + skin2 to (oi, oj). */
+static int scan_block(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
+                      int np, double skin2, int *restrict oi, int *restrict oj)
+{
+  const double *restrict x = c->x, *restrict y = c->y, *restrict z = c->z, *restrict r = c->r;
+  const double lx = c->lx, ly = c->ly, ilx = c->ilx, ily = c->ily;
+  int ov[OSP_PAIR_BLOCK];
+#pragma omp simd
+  for (int q = 0; q < np; q++) {
+    const int i = ib[q], j = jb[q];
+    double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
+    dx -= lx * rint(dx * ilx);
+    dy -= ly * rint(dy * ily);
+    const double rc = r[i] + r[j] + skin2;
+    ov[q] = dx * dx + dy * dy + dz * dz < rc * rc;
+  }
+  int m = 0;
+  for (int q = 0; q < np; q++) {
+    oi[m] = ib[q];
+    oj[m] = jb[q];
+    m += ov[q];
+  }
+  return m;
+}
+
+/* Thread ranges (by pairs), each thread's cross pairs and room for its candidates, for nt
+ * threads; OSP_ENOMEM (without a message: the caller reports it) when they cannot be
+ * allocated. */
+static int plan_threads(osp_neigh *nl, int nt)
+{
+  if (nl->xnt == nt && nl->xbuild == nl->builds) return OSP_OK;
+  nl->xnt = 0;
+  const int n = nl->n;
+  const long P = (long)nl->npairs;
+  if (nl->xcap_t < nt) {
+    for (int t = 0; t < nl->xcap_t; t++) {
+      osp_free(&nl->ci[t]);
+      osp_free(&nl->cj[t]);
+    }
+    free(nl->ci);
+    free(nl->cj);
+    free(nl->ccap);
+    free(nl->cn);
+    free(nl->cx);
+    osp_free(&nl->xsplit);
+    osp_free(&nl->xstart);
+    nl->ci = calloc((size_t)nt, sizeof *nl->ci);
+    nl->cj = calloc((size_t)nt, sizeof *nl->cj);
+    nl->ccap = calloc((size_t)nt, sizeof *nl->ccap);
+    nl->cn = calloc((size_t)nt, sizeof *nl->cn);
+    nl->cx = calloc((size_t)nt, sizeof *nl->cx);
+    nl->xsplit = osp_alloc((size_t)nt + 1, sizeof(int));
+    nl->xstart = osp_alloc((size_t)nt + 1, sizeof(int));
+    int ok = nl->ci && nl->cj && nl->ccap && nl->cn && nl->cx && nl->xsplit && nl->xstart;
+    nl->xcap_t = ok ? nt : 0;
+    if (!ok) return OSP_ENOMEM;
+  }
+  int *split = nl->xsplit, *xs = nl->xstart;
+  split[0] = 0;
+  split[nt] = n;
+  for (int t = 1; t < nt; t++) { /* first sphere whose pairs start at or after P t / nt */
+    const long target = P * t / nt;
+    int lo = split[t - 1], hi = n;
+    while (lo < hi) {
+      int mid = lo + (hi - lo) / 2;
+      if (nl->start[mid] < target) lo = mid + 1;
+      else hi = mid;
+    }
+    split[t] = lo;
+  }
+  /* cross pairs: k < start[split[t]] with split[t] <= J[k] < split[t+1], in pair order */
+  size_t cnt = 0;
+  for (int t = 1; t < nt; t++)
+    for (long k = 0; k < nl->start[split[t]]; k++)
+      cnt += nl->list[k] >= split[t] && nl->list[k] < split[t + 1];
+  if (cnt > nl->xcap) {
+    osp_free(&nl->xk);
+    nl->xk = osp_alloc(cnt + cnt / 8 + 64, sizeof(int));
+    nl->xcap = nl->xk ? cnt + cnt / 8 + 64 : 0;
+    if (!nl->xk) return OSP_ENOMEM;
+  }
+  xs[0] = xs[1] = 0;
+  int q = 0;
+  for (int t = 1; t < nt; t++) {
+    for (long k = 0; k < nl->start[split[t]]; k++)
+      if (nl->list[k] >= split[t] && nl->list[k] < split[t + 1]) nl->xk[q++] = (int)k;
+    xs[t + 1] = q;
+  }
+  for (int t = 0; t < nt; t++) { /* room for every listed pair a thread scans */
+    size_t need = (size_t)(xs[t + 1] - xs[t]) + (size_t)(nl->start[split[t + 1]] - nl->start[split[t]]);
+    if (need > nl->ccap[t]) {
+      osp_free(&nl->ci[t]);
+      osp_free(&nl->cj[t]);
+      size_t cap = need + need / 8 + 64;
+      nl->ci[t] = osp_alloc(cap, sizeof(int));
+      nl->cj[t] = osp_alloc(cap, sizeof(int));
+      nl->ccap[t] = nl->ci[t] && nl->cj[t] ? cap : 0;
+      if (!nl->ccap[t]) return OSP_ENOMEM;
+    }
+  }
+  nl->xnt = nt;
+  nl->xbuild = nl->builds;
+  return OSP_OK;
+}
+
+/* Thread t's candidates: its cross pairs, then its own. */
+static void scan_thread(const pair_ctx *c, osp_neigh *nl, int t, double skin2)
+{
+  const int *I = nl->pi, *J = nl->list;
+  int *oi = nl->ci[t], *oj = nl->cj[t];
+  int m = 0, ib[OSP_PAIR_BLOCK], jb[OSP_PAIR_BLOCK];
+  const int x1 = nl->xstart[t + 1];
+  for (int q = nl->xstart[t]; q < x1; q += OSP_PAIR_BLOCK) {
+    const int np = q + OSP_PAIR_BLOCK < x1 ? OSP_PAIR_BLOCK : x1 - q;
+    for (int p = 0; p < np; p++) {
+      ib[p] = I[nl->xk[q + p]];
+      jb[p] = J[nl->xk[q + p]];
+    }
+    m += scan_block(c, ib, jb, np, skin2, oi + m, oj + m);
+  }
+  nl->cx[t] = m;
+  const long k1 = nl->start[nl->xsplit[t + 1]];
+  for (long kb = nl->start[nl->xsplit[t]]; kb < k1; kb += OSP_PAIR_BLOCK) {
+    const int np = (int)(kb + OSP_PAIR_BLOCK < k1 ? OSP_PAIR_BLOCK : k1 - kb);
+    m += scan_block(c, I + kb, J + kb, np, skin2, oi + m, oj + m);
+  }
+  nl->cn[t] = m;
+}
+
+int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
+{
+  if (!(skin2 >= 0.0) || skin2 > nl->skin)
+    return OSP_ERROR(OSP_EINVAL, "candidate skin %g m outside [0, the list's skin %g m]", skin2,
+                     nl->skin);
+  const int nt = team_size(s->nsph);
+  if (plan_threads(nl, nt))
+    return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
+#ifdef __AVX512F__
+  if (nl->cap_pk < s->nsph) { /* the packed rows of the force loop */
+    osp_free(&nl->pk);
+    nl->pk = osp_alloc(8 * ((size_t)s->nsph + s->nsph / 8 + 64), sizeof(double));
+    nl->cap_pk = nl->pk ? s->nsph + s->nsph / 8 + 64 : 0;
+    if (!nl->pk) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
+  }
+#endif
+  const pair_ctx c = make_ctx(s);
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+#ifdef _OPENMP
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
+#else
+    const int t = 0, team = 1;
+#endif
+    if (team == nt) scan_thread(&c, nl, t, skin2);
+    else if (t == 0) /* a smaller team than planned: thread 0 scans for all */
+      for (int u = 0; u < nt; u++) scan_thread(&c, nl, u, skin2);
+  }
+  nl->cskin = skin2;
+  nl->cbuild = nl->builds;
+  nl->nscan++;
+  return OSP_OK;
+}
+
+/* Thread t's forces: zero its spheres, then its cross and own candidates. */
+static void force_thread(const pair_ctx *c, const osp_neigh *nl, int t)
+{
+  const int s0 = nl->xsplit[t], s1 = nl->xsplit[t + 1];
+  for (int i = s0; i < s1; i++) {
+    c->fx[i] = 0.0;
+    c->fy[i] = 0.0;
+    c->fz[i] = 0.0;
+  }
+  const int *oi = nl->ci[t], *oj = nl->cj[t];
+  const int cx = nl->cx[t], cn = nl->cn[t];
+  for (int q = 0; q < cx; q += OSP_PAIR_BLOCK)
+    pair_block(c, oi + q, oj + q, q + OSP_PAIR_BLOCK < cx ? OSP_PAIR_BLOCK : cx - q, 0, s1);
+  for (int q = cx; q < cn; q += OSP_PAIR_BLOCK)
+    pair_block(c, oi + q, oj + q, q + OSP_PAIR_BLOCK < cn ? OSP_PAIR_BLOCK : cn - q, 1, s1);
+}
+
+/* The packed rows of spheres [i0, i1). */
+static void pack_rows(const pair_ctx *c, int i0, int i1)
+{
+  double *restrict pk = c->pk;
+  for (int i = i0; i < i1; i++) {
+    double *row = pk + 8 * (size_t)i;
+    row[0] = c->x[i];
+    row[1] = c->y[i];
+    row[2] = c->z[i];
+    row[3] = c->r[i];
+    row[4] = c->vx[i];
+    row[5] = c->vy[i];
+    row[6] = c->vz[i];
+    row[7] = c->invm[i];
+  }
+}
+
+void osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
+{
+  const int nt = nl->xnt, n = s->nsph;
+  pair_ctx c = make_ctx(s);
+#ifdef __AVX512F__
+  if (osp_contact_packed && nl->cap_pk >= n) c.pk = nl->pk;
+#endif
+#pragma omp parallel num_threads(nt) if (nt > 1)
+  {
+#ifdef _OPENMP
+    const int t = omp_get_thread_num(), team = omp_get_num_threads();
+#else
+    const int t = 0, team = 1;
+#endif
+    if (c.pk) {
+      pack_rows(&c, (int)((long)n * t / team), (int)((long)n * (t + 1) / team));
+#pragma omp barrier
+    }
+    if (team == nt) force_thread(&c, nl, t);
+    else if (t == 0)
+      for (int u = 0; u < nt; u++) force_thread(&c, nl, u);
+  }
+}
+
+int osp_contact_forces(osp_system *s, osp_neigh *nl)
+{
+  OSP_TRY(osp_contact_candidates(s, nl, 0.0));
+  osp_contact_forces_cached(s, nl);
+  return OSP_OK;
 }

@@ -12,7 +12,7 @@
 #include <stdlib.h>
 
 const char *const osp_timer_names[OSP_T_COUNT] = {
-    "step", "  kick+drift+rotate", "  sphere update", "  neighbour list",
+    "step", "  kick+drift+rotate", "  sphere update", "  neighbour list", "  candidate scan",
     "  morton sort", "  pair forces", "  wall forces", "  reduce+kick"};
 
 #ifdef OSP_NTIMING
@@ -27,6 +27,16 @@ const char *const osp_timer_names[OSP_T_COUNT] = {
   } while (0)
 #endif
 
+/* The positions displacements are measured from (the last candidate scan). */
+static void mark_positions(osp_system *s)
+{
+  for (int i = 0; i < s->nsph; i++) {
+    s->x0[i] = s->x[i];
+    s->y0[i] = s->y[i];
+    s->z0[i] = s->z[i];
+  }
+}
+
 static int rebuild(osp_sim *sim)
 {
   osp_system *s = sim->sys;
@@ -39,17 +49,30 @@ static int rebuild(osp_sim *sim)
   }
   TIMER_START(sim, OSP_T_NEIGH);
   OSP_TRY(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, s->nsph));
-  for (int i = 0; i < s->nsph; i++) {
-    s->x0[i] = s->x[i];
-    s->y0[i] = s->y[i];
-    s->z0[i] = s->z[i];
-  }
+  OSP_TRY(osp_contact_candidates(s, sim->nl, sim->skin2));
+  mark_positions(s);
+  sim->moved = 0.0;
+  sim->scans++;
+  sim->scan_id = sim->nl->nscan;
   sim->builds_since_sort++;
   TIMER_STOP(sim, OSP_T_NEIGH);
   return OSP_OK;
 }
 
-/* Largest squared displacement since the last build (minimum image in x, y). */
+/* Rescan the candidates from the list (the spheres moved skin2/2 since the last scan). */
+static int rescan(osp_sim *sim, double moved)
+{
+  TIMER_START(sim, OSP_T_SCAN);
+  OSP_TRY(osp_contact_candidates(sim->sys, sim->nl, sim->skin2));
+  mark_positions(sim->sys);
+  sim->moved = moved;
+  sim->scans++;
+  sim->scan_id = sim->nl->nscan;
+  TIMER_STOP(sim, OSP_T_SCAN);
+  return OSP_OK;
+}
+
+/* Largest squared displacement since the last candidate scan (minimum image in x, y). */
 static double max_disp2(const osp_system *s)
 {
   const double lx = s->periodic ? s->lx : 0.0, ly = s->periodic ? s->ly : 0.0;
@@ -72,7 +95,7 @@ static void sphere_forces(osp_sim *sim)
   osp_system *s = sim->sys;
   TIMER_START(sim, OSP_T_FORCE);
   if (sim->use_ref) osp_contact_forces_ref(s, sim->nl);
-  else osp_contact_forces(s, sim->nl);
+  else osp_contact_forces_cached(s, sim->nl);
   TIMER_STOP(sim, OSP_T_FORCE);
   TIMER_START(sim, OSP_T_WALL);
   osp_contact_walls(s);
@@ -102,6 +125,7 @@ int osp_sim_create(osp_sim **out, osp_system *sys)
   if (!sim) return OSP_ERROR(OSP_ENOMEM, "out of memory for the simulation");
   sim->sys = sys;
   if (!(sys->par.skin > 0)) sys->par.skin = 0.2 * sys->rmax;
+  sim->skin2 = OSP_SKIN2_FRAC * sys->par.skin;
   double rcut = 2.0 * sys->rmax + sys->par.skin;
   int st = osp_cells_plan(&sim->cells, sys->lx, sys->ly, sys->periodic, rcut);
   if (!st) st = osp_neigh_create(&sim->nl, sys->par.skin);
@@ -148,7 +172,7 @@ int osp_sim_run(osp_sim *sim, long n)
 {
   osp_system *s = sim->sys;
   const double dt = s->dt, half = 0.5 * s->dt;
-  const double lim2 = 0.25 * s->par.skin * s->par.skin;
+  const double half2 = 0.5 * sim->skin2, build_lim = 0.5 * (s->par.skin - sim->skin2);
   for (long k = 0; k < n; k++) {
     TIMER_START(sim, OSP_T_STEP);
     {
@@ -163,8 +187,13 @@ int osp_sim_run(osp_sim *sim, long n)
       d2 = max_disp2(s);
       TIMER_STOP(sim, OSP_T_SPHERES);
     }
-    if (d2 > lim2 || !(d2 == d2)) {
-      int st = rebuild(sim);
+    const double d = sqrt(d2);
+    /* the list or its candidates changed behind the simulation's back (a benchmark, a test):
+     * start afresh rather than trust them */
+    const int foreign = sim->nl->nscan != sim->scan_id || sim->nl->cbuild != sim->nl->builds;
+    if (d > half2 || !(d2 == d2) || foreign) { /* NaN: the rebuild reports the blow-up */
+      int st = d2 == d2 && !foreign && sim->moved + d <= build_lim ? rescan(sim, sim->moved + d)
+                                                                    : rebuild(sim);
       if (st == OSP_EUNSTABLE) {
         char why[512];
         snprintf(why, sizeof why, "%s", osp_error_message());

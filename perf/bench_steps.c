@@ -88,10 +88,16 @@ static void k_neigh(void *p)
   keep_status(c, osp_neigh_build(c->sim->nl, c->sim->cells, s->x, s->y, s->z, s->r, s->body, s->nsph));
 }
 
+static void k_scan(void *p)
+{
+  step_ctx *c = p;
+  keep_status(c, osp_contact_candidates(c->sim->sys, c->sim->nl, c->sim->skin2));
+}
+
 static void k_force(void *p)
 {
   step_ctx *c = p;
-  osp_contact_forces(c->sim->sys, c->sim->nl);
+  osp_contact_forces_cached(c->sim->sys, c->sim->nl);
 }
 
 static void k_force_ref(void *p)
@@ -249,6 +255,15 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
            1e9 * st.median / fmax(pairs, 1), pairs / ns);
   bench_table_add(tab, &r);
 
+  /* candidate scan (the simulation's skin2), then the pair forces over its candidates */
+  TIME(k_scan);
+  long cands = 0;
+  for (int u = 0; u < sim->nl->xnt; u++) cands += sim->nl->cn[u] - sim->nl->cx[u];
+  make_row(&r, "candidate scan", "pair", pairs, thr, &st, 0, 0);
+  snprintf(r.limit, sizeof r.limit, "%.2f candidates per sphere (skin2 = %.2f skin), %.0f%% overlapping",
+           cands / ns, OSP_SKIN2_FRAC, 100.0 * cfrac * pairs / fmax(cands, 1));
+  bench_table_add(tab, &r);
+
   /* pair forces: fast and reference alternated */
   int in_fast = bench_inner_for(k_force, &ctx, target), in_ref = bench_inner_for(k_force_ref, &ctx, target);
   double tf[BENCH_REPEATS_CAP], tr[BENCH_REPEATS_CAP], ratio[BENCH_REPEATS_CAP];
@@ -273,10 +288,10 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
   double speedup = bench_median(ratio, reps);
   /* ceiling: the sqrt/division unit (shared by the two vCPUs of one core) */
   double cf = core_factor(pk, thr);
-  double t_sd = pairs * cfrac * (BENCH_PAIR_SQRT / (1e9 * pk->sqrt1) + BENCH_PAIR_DIV / (1e9 * pk->div1)) / cf;
+  const double cper = cands / fmax(pairs, 1); /* candidates per listed pair */
+  double t_sd = cands * (BENCH_PAIR_SQRT / (1e9 * pk->sqrt1) + BENCH_PAIR_DIV / (1e9 * pk->div1)) / cf;
   double fma_peak = thr >= 2 ? pk->fma2x1 : pk->fma1;
-  const double pflops = BENCH_PAIR_FLOPS_ALL + BENCH_PAIR_FLOPS_OVER * cfrac;
-  const double pbytes = BENCH_PAIR_BYTES_ALL + BENCH_PAIR_BYTES_OVER * cfrac;
+  const double pflops = BENCH_PAIR_FLOPS * cper, pbytes = BENCH_PAIR_BYTES * cper;
   make_row(&r, "pair forces (fast)", "pair", pairs, thr, &sf, pbytes, pflops);
   snprintf(r.limit, sizeof r.limit, "%3.0f%% of sqrt/div bound, %4.1f%% of FMA peak, %.1f GB/s",
            100.0 * t_sd / sf.min, 100.0 * r.gflops / fma_peak, r.gbytes);
@@ -363,9 +378,9 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
 
   bench_table_print(tab, out);
   fprintf(out, "\nfast pair loop over reference: %.2fx (median of %d side-by-side ratios)\n", speedup, reps);
-  fprintf(out, "pair loop work counted (kernels/contact.c), %.1f%% of the listed pairs overlapping: per "
-               "listed pair %.1f add/mul, %.2f sqrt, %.2f div, %.0f bytes\n",
-          100.0 * cfrac, pflops, BENCH_PAIR_SQRT * cfrac, BENCH_PAIR_DIV * cfrac, pbytes);
+  fprintf(out, "pair loop work counted (kernels/contact.c), %.1f%% of the listed pairs overlapping, "
+               "%.1f%% candidates: per listed pair %.1f add/mul, %.2f sqrt, %.2f div, %.0f bytes\n",
+          100.0 * cfrac, 100.0 * cper, pflops, BENCH_PAIR_SQRT * cper, BENCH_PAIR_DIV * cper, pbytes);
   fprintf(out, "whole step: %ld samples x %ld steps, %ld neighbour rebuilds; step timer table:\n",
           (long)reps, steps, sim->nl->builds - builds0);
   osp_sim_print_timers(sim, out);

@@ -32,12 +32,11 @@
 
 #include <stdio.h>
 
-#define BENCH_PAIR_FLOPS_ALL 21  //!< add/sub/mul per listed pair (passes A and C)
-#define BENCH_PAIR_FLOPS_OVER 40 //!< add/sub/mul per overlapping pair (pass B)
-#define BENCH_PAIR_SQRT 4        //!< sqrt per overlapping pair
-#define BENCH_PAIR_DIV 3         //!< divisions per overlapping pair
-#define BENCH_PAIR_BYTES_ALL 152 //!< bytes per listed pair
-#define BENCH_PAIR_BYTES_OVER 164//!< bytes per overlapping pair
+/* work of the fast pair loop per candidate (kernels/contact.c, passes B and S) */
+#define BENCH_PAIR_FLOPS 46  //!< add/sub/mul: 40 in the force, 6 in the scatter
+#define BENCH_PAIR_SQRT 4    //!< sqrt
+#define BENCH_PAIR_DIV 3     //!< divisions
+#define BENCH_PAIR_BYTES 232 //!< 2 indices, 16 gathered doubles, 6 read-modify-writes of forces
 
 typedef struct bench_steps_config {
   int particles;    //!< bodies in the bed (10000)

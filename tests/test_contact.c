@@ -1,6 +1,7 @@
 /** \file test_contact.c  The fast pair kernel against the reference, memory-order invariance
- *  (Morton re-sort, random permutation), Newton's third law, and the neighbour list against
- *  a brute-force search. */
+ *  (Morton re-sort, random permutation), Newton's third law, the candidate pairs (exact for
+ *  any candidate skin and thread count; no contact missed along a trajectory), and the
+ *  neighbour list against a brute-force search. */
 #include "testutil.h"
 
 #include "ospack/cells.h"
@@ -16,6 +17,9 @@
 
 #include <stdlib.h>
 #include <string.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 /* A dense random packing of trimers with random velocities: insert dilute, then squeeze the
  * column in z by 3 so that many spheres overlap. */
@@ -86,7 +90,7 @@ static void test_fast_vs_reference(void **state)
   double sc = force_scale(s);
   int saved = osp_par_min;
   osp_par_min = 0; /* the threaded path of the fast kernel, however small the test */
-  osp_contact_forces(s, sim->nl);
+  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
   osp_par_min = saved;
   double d = fmax(max_rel_diff(f[0], s->fx, n, sc),
                   fmax(max_rel_diff(f[1], s->fy, n, sc), max_rel_diff(f[2], s->fz, n, sc)));
@@ -100,6 +104,112 @@ static void test_fast_vs_reference(void **state)
   }
   assert_true(fabs(sx) + fabs(sy) + fabs(sz) < 1e-10 * sc * n);
   for (int k = 0; k < 3; k++) free(f[k]);
+  osp_sim_destroy(&sim);
+}
+
+/* Candidates within any skin2 give the forces of the overlapping pairs alone, bit for bit, on
+ * one thread and on several (the thread plan's cross pairs), with uneven teams too, from the
+ * packed rows (AVX-512) as from the gathers. */
+static void test_candidates_exact(void **state)
+{
+  (void)state;
+  osp_sim *sim = dense_trimers(300, 23);
+  osp_system *s = sim->sys;
+  osp_neigh *nl = sim->nl;
+  const int n = s->nsph;
+  size_t bytes = 3 * (size_t)n * sizeof(double);
+  double *f0 = malloc(bytes), *f1 = malloc(bytes);
+  osp_contact_packed = 0; /* the reference: gathers from the system's arrays */
+  assert_int_equal(osp_contact_forces(s, nl), OSP_OK); /* skin2 = 0: the overlapping pairs */
+  long overlapping = 0;
+  for (int t = 0; t < nl->xnt; t++) overlapping += nl->cn[t] - nl->cx[t]; /* cross pairs are also their owner's */
+  assert_int_equal(overlapping, osp_contact_count(s, nl));
+  assert_true(overlapping > 100);
+  memcpy(f0, s->fx, n * sizeof(double));
+  memcpy(f0 + n, s->fy, n * sizeof(double));
+  memcpy(f0 + 2 * n, s->fz, n * sizeof(double));
+  const double skins[] = {0.0, 0.1 * nl->skin, 0.5 * nl->skin, nl->skin};
+  const int teams[] = {1, 2, 3, 5};
+  int saved = osp_par_min;
+#ifdef _OPENMP
+  const int threads0 = omp_get_max_threads();
+#endif
+  for (int packed = 0; packed < 2; packed++)
+    for (unsigned a = 0; a < sizeof skins / sizeof skins[0]; a++)
+      for (unsigned b = 0; b < sizeof teams / sizeof teams[0]; b++) {
+        osp_contact_packed = packed;
+#ifdef _OPENMP
+        omp_set_num_threads(teams[b]);
+        osp_par_min = 0;
+#else
+        if (teams[b] > 1) continue;
+#endif
+        assert_int_equal(osp_contact_candidates(s, nl, skins[a]), OSP_OK);
+        long cand = 0;
+        for (int t = 0; t < nl->xnt; t++) cand += nl->cn[t] - nl->cx[t];
+        if (skins[a] == nl->skin) assert_int_equal(cand, (long)nl->npairs); /* every listed pair */
+        assert_true(cand >= overlapping);
+        for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN; /* every entry rewritten */
+        osp_contact_forces_cached(s, nl);
+        memcpy(f1, s->fx, n * sizeof(double));
+        memcpy(f1 + n, s->fy, n * sizeof(double));
+        memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
+        if (memcmp(f0, f1, bytes))
+          fail_msg("skin2 = %g skin, %d threads, packed %d: forces differ from the overlapping "
+                   "pairs' alone", skins[a] / nl->skin, teams[b], packed);
+        osp_par_min = saved;
+      }
+  osp_contact_packed = 1;
+#ifdef _OPENMP
+  omp_set_num_threads(threads0);
+#endif
+  assert_int_equal(osp_contact_candidates(s, nl, -1.0), OSP_EINVAL);
+  assert_int_equal(osp_contact_candidates(s, nl, 2.0 * nl->skin), OSP_EINVAL);
+  free(f0);
+  free(f1);
+  osp_sim_destroy(&sim);
+}
+
+/* Along a trajectory with rescans and rebuilds, every overlapping pair (brute force) is a
+ * candidate at every step, also after a foreign scan of the simulation's list. */
+static void test_candidates_trajectory(void **state)
+{
+  (void)state;
+  osp_sim *sim = dense_trimers(200, 29);
+  osp_system *s = sim->sys;
+  s->dt = 2e-7; /* ~1 m/s: a sphere moves skin2/2 in ~ 100 steps */
+  long scans0 = sim->scans, builds0 = sim->nl->builds;
+  for (int step = 0; step < 600; step++) {
+    if (step == 300) { /* a scan behind the simulation's back (skin2 = 0): it must notice */
+      assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
+      builds0--; /* the rebuild it causes is not one of the two kinds counted below */
+    }
+    if (osp_sim_run(sim, 1)) fail_msg("%s", osp_error_message());
+    const osp_neigh *nl = sim->nl;
+    long brute = 0, cand = 0;
+    for (int i = 0; i < s->nsph; i++)
+      for (int j = i + 1; j < s->nsph; j++) {
+        if (s->body[i] == s->body[j]) continue;
+        double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+        dx -= s->lx * rint(dx / s->lx);
+        dy -= s->ly * rint(dy / s->ly);
+        double rc = s->r[i] + s->r[j];
+        brute += dx * dx + dy * dy + dz * dz < rc * rc;
+      }
+    for (int t = 0; t < nl->xnt; t++)
+      for (int q = nl->cx[t]; q < nl->cn[t]; q++) {
+        int i = nl->ci[t][q], j = nl->cj[t][q];
+        double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+        dx -= s->lx * rint(dx / s->lx);
+        dy -= s->ly * rint(dy / s->ly);
+        double rc = s->r[i] + s->r[j];
+        cand += dx * dx + dy * dy + dz * dz < rc * rc;
+      }
+    if (cand != brute) fail_msg("xnt %d step %d: %ld overlapping pairs, %ld of them candidates", nl->xnt, step, brute, cand);
+  }
+  /* both kinds of refresh happened */
+  assert_true(sim->scans - (sim->nl->builds - builds0) > scans0);
+  assert_true(sim->nl->builds > builds0);
   osp_sim_destroy(&sim);
 }
 
@@ -122,7 +232,7 @@ static void test_memory_order(void **state)
   osp_system *s = sim->sys;
   int n = s->nsph;
   double *f0 = malloc(3 * n * sizeof(double)), *f1 = malloc(3 * n * sizeof(double));
-  osp_contact_forces(s, sim->nl);
+  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
   forces_by_id(s, f0);
   double sc = force_scale(s);
   /* a random permutation of the bodies */
@@ -137,14 +247,14 @@ static void test_memory_order(void **state)
   }
   assert_int_equal(osp_system_permute(s, perm), OSP_OK);
   assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  osp_contact_forces(s, sim->nl);
+  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
   forces_by_id(s, f1);
   double d = max_rel_diff(f0, f1, 3 * n, sc);
   if (d > 1e-12) fail_msg("forces changed by %.3g after a permutation", d);
   /* a Morton re-sort */
   assert_int_equal(osp_morton_sort(s, sim->cells), OSP_OK);
   assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  osp_contact_forces(s, sim->nl);
+  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
   forces_by_id(s, f1);
   d = max_rel_diff(f0, f1, 3 * n, sc);
   if (d > 1e-12) fail_msg("forces changed by %.3g after a Morton sort", d);
@@ -233,6 +343,8 @@ int main(void)
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_fast_vs_reference),
       cmocka_unit_test(test_memory_order),
+      cmocka_unit_test(test_candidates_exact),
+      cmocka_unit_test(test_candidates_trajectory),
       cmocka_unit_test(test_neighbour_list_brute_force),
       cmocka_unit_test(test_morton_key),
   };

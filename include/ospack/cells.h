@@ -44,7 +44,6 @@ typedef struct osp_neigh {
   int *pi;            //!< [npairs] first member of each pair
   int *tstart;        //!< [n + 1] offsets into tlist by second member
   int *tlist;         //!< [npairs] pair indices grouped by second member
-  double *pf;         //!< [3 npairs] pair forces on the first member: x block, y block, z block
   size_t npairs;      //!< pairs listed
   size_t cap;         //!< allocated pairs
   int cap_n;          //!< allocated entries of start/tstart
@@ -57,6 +56,22 @@ typedef struct osp_neigh {
   int nbuf;           //!< per-thread pair buffers allocated
   int **buf;          //!< [nbuf] a thread's pairs before they are copied into list
   size_t *bufcap;     //!< [nbuf] their capacities (entries)
+  /* the pair loop's thread plan and candidate lists (contact.c), kept until the next build */
+  int xnt;            //!< threads planned for (0: none yet)
+  long xbuild;        //!< the build it was planned on
+  int xcap_t;         //!< threads allocated for
+  int *xsplit;        //!< [xnt + 1] first sphere of each thread's range
+  int *xstart;        //!< [xnt + 1] offsets into xk by thread
+  int *xk;            //!< cross pairs: the earlier pairs whose second member a thread owns
+  size_t xcap;        //!< allocated entries of xk
+  int **ci, **cj;     //!< [xnt] a thread's candidates (first, second member): cross, then own
+  size_t *ccap;       //!< [xnt] their capacities
+  int *cx, *cn;       //!< [xnt] cross candidates, all candidates of each thread
+  double cskin;       //!< skin of the candidates [m]
+  long cbuild;        //!< the build they were scanned from
+  long nscan;         //!< candidate scans so far (a simulation checks that the last was its own)
+  double *pk;         //!< [8 cap_pk] x y z r vx vy vz invm per sphere, one cache line (AVX-512 loop)
+  int cap_pk;         //!< spheres allocated in pk
 } osp_neigh;
 
 int osp_neigh_create(osp_neigh **nl, double skin);

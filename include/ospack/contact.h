@@ -1,7 +1,7 @@
 /** \file contact.h  Contact force kernels: sphere-sphere (half neighbour list) and walls.
  *
- * Two flavours of the pair loop over the half list: osp_contact_forces (flat over pairs,
- * branch-free, `omp simd` vectorised, threaded) and
+ * Two flavours of the pair loop: osp_contact_forces (over the "candidate" pairs found from the
+ * half list, `omp simd` vectorised, threaded; see contact.c) and
  * osp_contact_forces_ref (plain scalar, the readable reference the tests hold the fast one to).
  * Both *overwrite* fx, fy, fz with the pair forces; osp_contact_walls then adds the floor (or
  * cylinder) forces. */
@@ -11,8 +11,21 @@
 #include "ospack/cells.h"
 #include "ospack/system.h"
 
-/** Fast pair forces. */
-void osp_contact_forces(osp_system *sys, const osp_neigh *nl);
+/** Candidates of the fast pair loop: the listed pairs with |xi - xj| < ri + rj + skin2
+ *  (0 <= skin2 <= the list's skin), split by thread.  Valid until a sphere moves skin2/2 or the
+ *  list is rebuilt; the caller keeps count (sim.c).  OSP_ENOMEM or OSP_EINVAL on failure. */
+int osp_contact_candidates(osp_system *sys, osp_neigh *nl, double skin2);
+
+/** Fast pair forces over the current candidates (vectorised, threaded, the same result on any
+ *  number of threads). */
+void osp_contact_forces_cached(osp_system *sys, const osp_neigh *nl);
+
+/** 1 (default): on AVX-512 the fast loop reads one packed cache line per sphere instead of
+ *  gathering from eight arrays; 0: the `omp simd` gathers (the tests compare the two). */
+extern int osp_contact_packed;
+
+/** Fast pair forces from the list alone: the candidates with skin2 = 0, then their forces. */
+int osp_contact_forces(osp_system *sys, osp_neigh *nl);
 
 /** Reference pair forces (same physics, scalar, with branches). */
 void osp_contact_forces_ref(osp_system *sys, const osp_neigh *nl);

@@ -2,9 +2,19 @@
  *  loop and its timer table.
  *
  * A step (velocity Verlet), five passes:
- *     kick(dt/2)+drift(dt) -> spheres from bodies -> [rebuild list if a sphere moved more
- *     than skin/2; Morton re-sort every sort_every rebuilds] -> pair forces -> wall forces ->
- *     body force/torque (+ gravity)+kick(dt/2)
+ *     kick(dt/2)+drift(dt) -> spheres from bodies -> [rescan the candidate pairs if a sphere
+ *     moved more than skin2/2 since the last scan; rebuild the list when the displacements
+ *     since its build may exceed (skin - skin2)/2; Morton re-sort every sort_every rebuilds]
+ *     -> pair forces -> wall forces -> body force/torque (+ gravity)+kick(dt/2)
+ *
+ * Two lists (contact.c): the neighbour list within ri + rj + skin, rebuilt from the cells, and
+ * its candidates within ri + rj + skin2 (skin2 = OSP_SKIN2_FRAC x skin), rescanned from it.  A
+ * candidate scan is valid while no sphere has moved skin2/2 since it.  The list is valid for a
+ * scan as long as every sphere has moved less than (skin - skin2)/2 since the build: then
+ * every pair within ri + rj + skin2 at the scan is in the list.  The displacement since the
+ * build is bounded by the sum of the largest displacements of the scans' epochs (each sphere's
+ * displacement is the sum of its displacements in each epoch), so one displacement pass per
+ * step serves both.
  */
 #ifndef OSPACK_SIM_H
 #define OSPACK_SIM_H
@@ -14,12 +24,18 @@
 
 #include <stdio.h>
 
+/** Candidate skin as a fraction of the list skin (measured: perf/README.md). */
+#ifndef OSP_SKIN2_FRAC
+#define OSP_SKIN2_FRAC 0.25
+#endif
+
 /** Timer table (CoMD style): enum plus names, indentation shows nesting. */
 enum osp_timer {
   OSP_T_STEP,     //!< whole steps
   OSP_T_DRIFT,    //!< first half kick + drift + free rotation
   OSP_T_SPHERES,  //!< sphere positions/velocities from bodies, skin check
-  OSP_T_NEIGH,    //!< binning + neighbour list
+  OSP_T_NEIGH,    //!< binning + neighbour list (+ the candidate scan after it)
+  OSP_T_SCAN,     //!< candidate scans between builds
   OSP_T_SORT,     //!< Morton re-sort
   OSP_T_FORCE,    //!< pair forces
   OSP_T_WALL,     //!< floor/wall forces
@@ -33,6 +49,10 @@ typedef struct osp_sim {
   osp_neigh *nl;         //!< owned
   int use_ref;           //!< 1: reference force kernel
   int builds_since_sort; //!< neighbour builds since the last Morton sort
+  double skin2;          //!< skin of the candidate pairs [m]
+  double moved;          //!< bound on any sphere's displacement from the list build to the last scan [m]
+  long scans;            //!< candidate scans so far (each build makes one)
+  long scan_id;          //!< nl->nscan after the last of them (another scan of nl: rebuild)
   double timer[OSP_T_COUNT];  //!< accumulated seconds
   long calls[OSP_T_COUNT];    //!< timer calls
 } osp_sim;

@@ -258,10 +258,11 @@ static int scan_block(const pair_ctx *restrict c, const int *restrict ib, const 
   return m;
 }
 
-/* Thread ranges (by pairs), each thread's cross pairs and room for its candidates, for nt
+/* Thread ranges (by pairs, each beginning at a body boundary, so that a thread owns whole
+ * bodies), each thread's cross pairs and room for its candidates, for nt
  * threads; OSP_ENOMEM (without a message: the caller reports it) when they cannot be
  * allocated. */
-static int plan_threads(osp_neigh *nl, int nt)
+static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
 {
   if (nl->xnt == nt && nl->xbuild == nl->builds) return OSP_OK;
   nl->xnt = 0;
@@ -301,7 +302,8 @@ static int plan_threads(osp_neigh *nl, int nt)
       if (nl->start[mid] < target) lo = mid + 1;
       else hi = mid;
     }
-    split[t] = lo;
+    if (lo < n) lo = s->first[s->body[lo]]; /* back to the first sphere of its body */
+    split[t] = lo > split[t - 1] ? lo : split[t - 1];
   }
   /* cross pairs: k < start[split[t]] with split[t] <= J[k] < split[t+1], in pair order */
   size_t cnt = 0;
@@ -368,7 +370,7 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
     return OSP_ERROR(OSP_EINVAL, "candidate skin %g m outside [0, the list's skin %g m]", skin2,
                      nl->skin);
   const int nt = team_size(s->nsph);
-  if (plan_threads(nl, nt))
+  if (plan_threads(nl, nt, s))
     return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
 #ifdef __AVX512F__
   if (nl->cap_pk < s->nsph) { /* the packed rows of the force loop */
@@ -430,27 +432,36 @@ static void pack_rows(const pair_ctx *c, int i0, int i1)
   }
 }
 
-void osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
+void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team, int rows_fresh)
 {
   const int nt = nl->xnt, n = s->nsph;
   pair_ctx c = make_ctx(s);
 #ifdef __AVX512F__
   if (osp_contact_packed && nl->cap_pk >= n) c.pk = nl->pk;
 #endif
-#pragma omp parallel num_threads(nt) if (nt > 1)
-  {
-#ifdef _OPENMP
-    const int t = omp_get_thread_num(), team = omp_get_num_threads();
-#else
-    const int t = 0, team = 1;
-#endif
-    if (c.pk) {
-      pack_rows(&c, (int)((long)n * t / team), (int)((long)n * (t + 1) / team));
+  if (c.pk && !rows_fresh) {
+    pack_rows(&c, (int)((long)n * t / team), (int)((long)n * (t + 1) / team));
+    if (team > 1) {
 #pragma omp barrier
     }
-    if (team == nt) force_thread(&c, nl, t);
-    else if (t == 0)
-      for (int u = 0; u < nt; u++) force_thread(&c, nl, u);
+  }
+  if (team == nt) force_thread(&c, nl, t);
+  else if (t == 0) /* a team other than the one planned for: thread 0 does every share */
+    for (int u = 0; u < nt; u++) force_thread(&c, nl, u);
+}
+
+void osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
+{
+  const int nt = nl->xnt;
+  if (nt <= 1) {
+    osp_contact_forces_team(s, nl, 0, 1, 0);
+    return;
+  }
+#pragma omp parallel num_threads(nt)
+  {
+#ifdef _OPENMP
+    osp_contact_forces_team(s, nl, omp_get_thread_num(), omp_get_num_threads(), 0);
+#endif
   }
 }
 

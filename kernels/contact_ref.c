@@ -8,6 +8,8 @@
 #include "ospack/real.h"
 #include "ospack/contact.h"
 
+#include "team.h"
+
 #include <math.h>
 
 static inline void min_image(const osp_system *s, double *dx, double *dy)
@@ -45,14 +47,13 @@ void osp_contact_forces_ref(osp_system *s, const osp_neigh *nl)
   }
 }
 
-void osp_contact_walls(osp_system *s)
+void osp_contact_walls_range(osp_system *s, int i0, int i1)
 {
   const double Es = s->hertz.E_star, alpha = s->hertz.alpha;
-  const int n = s->nsph;
   double *restrict fx = s->fx, *restrict fy = s->fy, *restrict fz = s->fz;
   if (s->periodic) {
-#pragma omp parallel for simd schedule(static) if (parallel : n > OSP_PAR_MIN)
-    for (int i = 0; i < n; i++) {
+#pragma omp simd
+    for (int i = i0; i < i1; i++) {
       double delta = s->r[i] - s->z[i];
       double dp = delta > 0.0 ? delta : 0.0;
       fz[i] += osp_hertz_force(dp, -s->vz[i], s->r[i], 1.0 / s->invm[i], Es, alpha);
@@ -60,8 +61,7 @@ void osp_contact_walls(osp_system *s)
     return;
   }
   const double R = s->cyl_R;
-#pragma omp parallel for schedule(static) if (n > OSP_PAR_MIN)
-  for (int i = 0; i < n; i++) {
+  for (int i = i0; i < i1; i++) {
     double delta = s->r[i] - s->z[i];
     if (delta > 0.0) fz[i] += osp_hertz_force(delta, -s->vz[i], s->r[i], 1.0 / s->invm[i], Es, alpha);
     double ex = s->x[i] - R, ey = s->y[i] - R, rho = sqrt(ex * ex + ey * ey);
@@ -74,6 +74,11 @@ void osp_contact_walls(osp_system *s)
       fy[i] -= f * uy;
     }
   }
+}
+
+void osp_contact_walls(osp_system *s)
+{
+  OVER_RANGES(s, s->nsph, osp_contact_walls_range(s, lo, hi));
 }
 
 double osp_contact_max_overlap(const osp_system *s, const osp_neigh *nl, int *where)

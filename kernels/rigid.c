@@ -20,6 +20,8 @@
 #include "ospack/real.h"
 #include "ospack/rigid.h"
 
+#include "team.h"
+
 #include <math.h>
 
 void osp_quat_to_matrix(double q0, double q1, double q2, double q3, double A[9])
@@ -49,11 +51,10 @@ static inline void kick_body(osp_system *s, int b, double h)
   s->Lb3[b] += h * (A[2] * tx + A[5] * ty + A[8] * tz);
 }
 
-void osp_rigid_kick(osp_system *s, double h)
+static void kick_range(osp_system *s, double h, int b0, int b1)
 {
-  const int nb = s->nbody;
-#pragma omp parallel for simd schedule(static) if (parallel : s->nsph > OSP_PAR_MIN)
-  for (int b = 0; b < nb; b++) kick_body(s, b, h);
+#pragma omp simd
+  for (int b = b0; b < b1; b++) kick_body(s, b, h);
 }
 
 /* Largest |x| for which the Taylor polynomials below give cos and sin exact to rounding: the
@@ -119,7 +120,8 @@ static inline void rotate_one(double *q0, double *q1, double *q2, double *q3, do
 static inline int small_rotation(double L1, double L2, double L3, double I1, double I2, double I3,
                                  double dt)
 {
-  return 0.5 * dt * sqrt(L1 * L1 + L2 * L2 + L3 * L3) < SMALL_ANGLE * fmin(I1, fmin(I2, I3));
+  const double Imin = I1 < I2 ? (I1 < I3 ? I1 : I3) : (I2 < I3 ? I2 : I3);
+  return 0.5 * dt * sqrt(L1 * L1 + L2 * L2 + L3 * L3) < SMALL_ANGLE * Imin;
 }
 
 static inline void translate_body(osp_system *s, int b, double dt)
@@ -138,26 +140,23 @@ static inline void translate_body(osp_system *s, int b, double dt)
   s->Z[b] += dt * s->VZ[b];
 }
 
-/* Rotate every body: vectorised with the polynomial where it is exact (a select keeps the
- * old state of the others), then libm for the few bodies that spin too fast for it.  The
+/* Rotate bodies [b0, b1): vectorised with the polynomial where it is exact (a select keeps
+ * the old state of the others), then libm for the few bodies that spin too fast for it.  The
  * arithmetic of a body does not depend on its SIMD lane, so neither does the result. */
-static void rotate_all(osp_system *s, double dt)
+static void rotate_range(osp_system *s, double dt, int b0, int b1)
 {
-  const int nb = s->nbody;
   double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
   double *restrict L1 = s->Lb1, *restrict L2 = s->Lb2, *restrict L3 = s->Lb3;
   const double *restrict I1 = s->I1, *restrict I2 = s->I2, *restrict I3 = s->I3;
   int *restrict ok = s->flag;
   int slow = 0;
-  for (int b = 0; b < nb; b++) {
-    ok[b] = small_rotation(L1[b], L2[b], L3[b], I1[b], I2[b], I3[b], dt);
-    slow += !ok[b];
-  }
-#pragma omp parallel for simd schedule(static) if (parallel : s->nsph > OSP_PAR_MIN)
-  for (int b = 0; b < nb; b++) {
+#pragma omp simd reduction(+ : slow)
+  for (int b = b0; b < b1; b++) {
     double a0 = q0[b], a1 = q1[b], a2 = q2[b], a3 = q3[b], l1 = L1[b], l2 = L2[b], l3 = L3[b];
+    const int use = small_rotation(l1, l2, l3, I1[b], I2[b], I3[b], dt);
+    ok[b] = use;
+    slow += !use;
     rotate_one(&a0, &a1, &a2, &a3, &l1, &l2, &l3, 1.0 / I1[b], 1.0 / I2[b], 1.0 / I3[b], dt, 1);
-    const int use = ok[b];
     q0[b] = use ? a0 : q0[b];
     q1[b] = use ? a1 : q1[b];
     q2[b] = use ? a2 : q2[b];
@@ -167,36 +166,47 @@ static void rotate_all(osp_system *s, double dt)
     L3[b] = use ? l3 : L3[b];
   }
   if (slow)
-    for (int b = 0; b < nb; b++)
+    for (int b = b0; b < b1; b++)
       if (!ok[b])
         rotate_one(&q0[b], &q1[b], &q2[b], &q3[b], &L1[b], &L2[b], &L3[b], 1.0 / I1[b],
                    1.0 / I2[b], 1.0 / I3[b], dt, 0);
 }
 
+void osp_rigid_kick(osp_system *s, double h)
+{
+  OVER_RANGES(s, s->nbody, kick_range(s, h, lo, hi));
+}
+
+static void drift_range(osp_system *s, double dt, int b0, int b1)
+{
+#pragma omp simd
+  for (int b = b0; b < b1; b++) translate_body(s, b, dt);
+  rotate_range(s, dt, b0, b1);
+}
+
 void osp_rigid_drift(osp_system *s, double dt)
 {
-  const int nb = s->nbody;
-#pragma omp parallel for simd schedule(static) if (parallel : s->nsph > OSP_PAR_MIN)
-  for (int b = 0; b < nb; b++) translate_body(s, b, dt);
-  rotate_all(s, dt);
+  OVER_RANGES(s, s->nbody, drift_range(s, dt, lo, hi));
+}
+
+void osp_rigid_kick_drift_range(osp_system *s, double h, double dt, int b0, int b1)
+{
+#pragma omp simd
+  for (int b = b0; b < b1; b++) {
+    kick_body(s, b, h);
+    translate_body(s, b, dt);
+  }
+  rotate_range(s, dt, b0, b1);
 }
 
 void osp_rigid_kick_drift(osp_system *s, double h, double dt)
 {
-  const int nb = s->nbody;
-#pragma omp parallel for simd schedule(static) if (parallel : s->nsph > OSP_PAR_MIN)
-  for (int b = 0; b < nb; b++) {
-    kick_body(s, b, h);
-    translate_body(s, b, dt);
-  }
-  rotate_all(s, dt);
+  OVER_RANGES(s, s->nbody, osp_rigid_kick_drift_range(s, h, dt, lo, hi));
 }
 
-void osp_system_update_spheres(osp_system *s)
+void osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *restrict rows)
 {
-  const int nb = s->nbody;
-#pragma omp parallel for schedule(static) if (s->nsph > OSP_PAR_MIN)
-  for (int b = 0; b < nb; b++) {
+  for (int b = b0; b < b1; b++) {
     double A[9];
     osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
     double wb1 = s->Lb1[b] / s->I1[b], wb2 = s->Lb2[b] / s->I2[b], wb3 = s->Lb3[b] / s->I3[b];
@@ -211,14 +221,32 @@ void osp_system_update_spheres(osp_system *s)
       double dx = A[0] * ox + A[1] * oy + A[2] * oz;
       double dy = A[3] * ox + A[4] * oy + A[5] * oz;
       double dz = A[6] * ox + A[7] * oy + A[8] * oz;
-      s->x[i] = X + dx;
-      s->y[i] = Y + dy;
-      s->z[i] = Z + dz;
-      s->vx[i] = VX + wy * dz - wz * dy;
-      s->vy[i] = VY + wz * dx - wx * dz;
-      s->vz[i] = VZ + wx * dy - wy * dx;
+      const double x = X + dx, y = Y + dy, z = Z + dz;
+      const double vx = VX + wy * dz - wz * dy, vy = VY + wz * dx - wx * dz, vz = VZ + wx * dy - wy * dx;
+      s->x[i] = x;
+      s->y[i] = y;
+      s->z[i] = z;
+      s->vx[i] = vx;
+      s->vy[i] = vy;
+      s->vz[i] = vz;
+      if (rows) {
+        double *row = rows + 8 * (size_t)i;
+        row[0] = x;
+        row[1] = y;
+        row[2] = z;
+        row[3] = s->r[i];
+        row[4] = vx;
+        row[5] = vy;
+        row[6] = vz;
+        row[7] = s->invm[i];
+      }
     }
   }
+}
+
+void osp_system_update_spheres(osp_system *s)
+{
+  OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, lo, hi, NULL));
 }
 
 static inline void reduce_body(osp_system *s, int b)
@@ -244,21 +272,27 @@ static inline void reduce_body(osp_system *s, int b)
   s->TZ[b] = tz;
 }
 
+static void reduce_range(osp_system *s, int b0, int b1)
+{
+  for (int b = b0; b < b1; b++) reduce_body(s, b);
+}
+
 void osp_rigid_reduce(osp_system *s)
 {
-  const int nb = s->nbody;
-#pragma omp parallel for schedule(static) if (s->nsph > OSP_PAR_MIN)
-  for (int b = 0; b < nb; b++) reduce_body(s, b);
+  OVER_RANGES(s, s->nbody, reduce_range(s, lo, hi));
+}
+
+void osp_rigid_reduce_kick_range(osp_system *s, double h, int b0, int b1)
+{
+  for (int b = b0; b < b1; b++) {
+    reduce_body(s, b);
+    kick_body(s, b, h);
+  }
 }
 
 void osp_rigid_reduce_kick(osp_system *s, double h)
 {
-  const int nb = s->nbody;
-#pragma omp parallel for schedule(static) if (s->nsph > OSP_PAR_MIN)
-  for (int b = 0; b < nb; b++) {
-    reduce_body(s, b);
-    kick_body(s, b, h);
-  }
+  OVER_RANGES(s, s->nbody, osp_rigid_reduce_kick_range(s, h, lo, hi));
 }
 
 void osp_rigid_angmom_space(const osp_system *s, int b, double L[3])

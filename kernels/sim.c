@@ -10,6 +10,9 @@
 
 #include <math.h>
 #include <stdlib.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 const char *const osp_timer_names[OSP_T_COUNT] = {
     "step", "  kick+drift+rotate", "  sphere update", "  neighbour list", "  candidate scan",
@@ -72,19 +75,20 @@ static int rescan(osp_sim *sim, double moved)
   return OSP_OK;
 }
 
-/* Largest squared displacement since the last candidate scan (minimum image in x, y). */
-static double max_disp2(const osp_system *s)
+/* Largest squared displacement of spheres [i0, i1) since the last candidate scan (minimum
+ * image in x, y); NaN when a position is. */
+static double disp2_range(const osp_system *s, int i0, int i1)
 {
   const double lx = s->periodic ? s->lx : 0.0, ly = s->periodic ? s->ly : 0.0;
   const double ilx = s->periodic ? 1.0 / s->lx : 0.0, ily = s->periodic ? 1.0 / s->ly : 0.0;
   double m = 0.0;
-#pragma omp parallel for simd reduction(max : m) schedule(static) if (parallel : s->nsph > OSP_PAR_MIN)
-  for (int i = 0; i < s->nsph; i++) {
+#pragma omp simd reduction(max : m)
+  for (int i = i0; i < i1; i++) {
     double dx = s->x[i] - s->x0[i], dy = s->y[i] - s->y0[i], dz = s->z[i] - s->z0[i];
     dx -= lx * rint(dx * ilx);
     dy -= ly * rint(dy * ily);
     double d2 = dx * dx + dy * dy + dz * dz;
-    m = d2 > m ? d2 : m;
+    m = d2 > m || d2 != d2 ? d2 : m;
   }
   return m;
 }
@@ -144,6 +148,7 @@ void osp_sim_destroy(osp_sim **simp)
 {
   osp_sim *sim = *simp;
   if (!sim) return;
+  free(sim->slot);
   osp_system_destroy(&sim->sys);
   osp_cells_destroy(&sim->cells);
   osp_neigh_destroy(&sim->nl);
@@ -168,39 +173,145 @@ static int unstable_report(const osp_sim *sim, const char *what)
                    (long long)s->step, what, s->id[worst], s->Z[worst]);
 }
 
+/* What a team running steps shares. */
+typedef struct team_run {
+  osp_sim *sim;
+  long n;          //!< steps asked of the team
+  long done;       //!< steps it completed
+  int refresh;     //!< 1: it stopped after the sphere update of step `done`: refresh the lists, then its forces
+  double d2;       //!< the largest squared displacement then
+  double t_step;   //!< start of that step (its timer)
+  double *slot;    //!< [team] each thread's largest squared displacement
+} team_run;
+
+/* Steps on thread t of a team of `team` threads (team 1: one thread, no OpenMP construct at
+ * all).  Thread t owns the spheres [s0, s1) of the pair loop's thread plan and their bodies
+ * [b0, b1): it integrates them, updates their spheres and computes their forces; two barriers
+ * a step (positions ready before anyone reads them; read before anyone moves them again) are
+ * the only synchronisation.  Timers are thread 0's. */
+static void run_team(team_run *r, int t, int team)
+{
+  osp_sim *sim = r->sim;
+  osp_system *s = sim->sys;
+  const osp_neigh *nl = sim->nl;
+  const double dt = s->dt, half = 0.5 * s->dt, half2 = 0.5 * sim->skin2;
+  int s0 = 0, s1 = s->nsph;
+  if (team > 1) {
+    s0 = nl->xsplit[t];
+    s1 = nl->xsplit[t + 1];
+  }
+  const int b0 = s0 < s->nsph ? s->body[s0] : s->nbody, b1 = s1 < s->nsph ? s->body[s1] : s->nbody;
+  double *rows = NULL;
+#ifdef __AVX512F__
+  if (osp_contact_packed && !sim->use_ref && nl->cap_pk >= s->nsph) rows = nl->pk;
+#endif
+  const int lead = t == 0;
+  (void)lead;
+  for (long k = 0; k < r->n; k++) {
+    const double t_step = osp_wtime();
+    {
+      TIMER_START(sim, OSP_T_DRIFT);
+      osp_rigid_kick_drift_range(s, half, dt, b0, b1);
+      if (lead) TIMER_STOP(sim, OSP_T_DRIFT);
+    }
+    double d2 = 0.0;
+    {
+      TIMER_START(sim, OSP_T_SPHERES);
+      osp_system_update_spheres_range(s, b0, b1, rows);
+      r->slot[t] = disp2_range(s, s0, s1);
+      if (team > 1) {
+#pragma omp barrier
+      }
+      for (int u = 0; u < team; u++) /* every thread the same maximum, NaN included */
+        d2 = r->slot[u] > d2 || r->slot[u] != r->slot[u] ? r->slot[u] : d2;
+      if (lead) TIMER_STOP(sim, OSP_T_SPHERES);
+    }
+    /* the list or its candidates changed behind the simulation's back (a benchmark, a test):
+     * start afresh rather than trust them */
+    const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
+    if (sqrt(d2) > half2 || !(d2 == d2) || foreign) { /* every thread takes the same branch */
+      if (lead) {
+        r->refresh = 1;
+        r->d2 = d2;
+        r->done = k;
+        r->t_step = t_step;
+      }
+      return;
+    }
+    {
+      TIMER_START(sim, OSP_T_FORCE);
+      if (sim->use_ref) osp_contact_forces_ref(s, nl); /* team 1 only */
+      else osp_contact_forces_team(s, nl, t, team, rows != NULL);
+      if (lead) TIMER_STOP(sim, OSP_T_FORCE);
+    }
+    {
+      TIMER_START(sim, OSP_T_WALL);
+      osp_contact_walls_range(s, s0, s1);
+      if (lead) TIMER_STOP(sim, OSP_T_WALL);
+    }
+    {
+      TIMER_START(sim, OSP_T_REDUCE);
+      osp_rigid_reduce_kick_range(s, half, b0, b1);
+      if (team > 1) {
+#pragma omp barrier
+      }
+      if (lead) TIMER_STOP(sim, OSP_T_REDUCE);
+    }
+    if (lead) {
+      s->step++;
+#ifndef OSP_NTIMING
+      sim->timer[OSP_T_STEP] += osp_wtime() - t_step;
+      sim->calls[OSP_T_STEP]++;
+#endif
+    }
+  }
+  if (lead) {
+    r->refresh = 0;
+    r->done = r->n;
+  }
+}
+
 int osp_sim_run(osp_sim *sim, long n)
 {
   osp_system *s = sim->sys;
-  const double dt = s->dt, half = 0.5 * s->dt;
-  const double half2 = 0.5 * sim->skin2, build_lim = 0.5 * (s->par.skin - sim->skin2);
-  for (long k = 0; k < n; k++) {
-    TIMER_START(sim, OSP_T_STEP);
-    {
-      TIMER_START(sim, OSP_T_DRIFT);
-      osp_rigid_kick_drift(s, half, dt);
-      TIMER_STOP(sim, OSP_T_DRIFT);
+  const double half = 0.5 * s->dt, build_lim = 0.5 * (s->par.skin - sim->skin2);
+  long done = 0;
+  while (done < n) {
+    const osp_neigh *nl = sim->nl;
+    /* the team of the pair loop's current plan; one thread when it is stale or absent */
+    int nt = nl->xnt > 1 && nl->xbuild == nl->builds && !sim->use_ref ? nl->xnt : 1;
+    if (nt > sim->cap_slot) {
+      free(sim->slot);
+      sim->slot = calloc((size_t)nt, sizeof *sim->slot);
+      sim->cap_slot = sim->slot ? nt : 0;
+      if (!sim->slot) nt = 1;
     }
-    double d2;
-    {
-      TIMER_START(sim, OSP_T_SPHERES);
-      osp_system_update_spheres(s);
-      d2 = max_disp2(s);
-      TIMER_STOP(sim, OSP_T_SPHERES);
-    }
-    const double d = sqrt(d2);
-    /* the list or its candidates changed behind the simulation's back (a benchmark, a test):
-     * start afresh rather than trust them */
-    const int foreign = sim->nl->nscan != sim->scan_id || sim->nl->cbuild != sim->nl->builds;
-    if (d > half2 || !(d2 == d2) || foreign) { /* NaN: the rebuild reports the blow-up */
-      int st = d2 == d2 && !foreign && sim->moved + d <= build_lim ? rescan(sim, sim->moved + d)
-                                                                    : rebuild(sim);
-      if (st == OSP_EUNSTABLE) {
-        char why[512];
-        snprintf(why, sizeof why, "%s", osp_error_message());
-        return unstable_report(sim, why);
+    double one = 0.0;
+    team_run r = {sim, n - done, 0, 0, 0.0, 0.0, nt > 1 ? sim->slot : &one};
+    if (nt > 1) {
+#pragma omp parallel num_threads(nt)
+      {
+#ifdef _OPENMP
+        const int t = omp_get_thread_num();
+        if (omp_get_num_threads() == nt) run_team(&r, t, nt);
+        else if (t == 0) run_team(&r, 0, 1); /* a smaller team than asked: one thread */
+#endif
       }
-      if (st) return st;
+    } else run_team(&r, 0, 1);
+    done += r.done;
+    if (!r.refresh) break;
+    /* a refresh in the middle of step `done`: rescan the candidates, or rebuild the list when
+     * the displacements since its build may have reached (skin - skin2)/2 */
+    const double d2 = r.d2, d = sqrt(d2);
+    const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
+    int st = d2 == d2 && !foreign && sim->moved + d <= build_lim ? rescan(sim, sim->moved + d)
+                                                                 : rebuild(sim);
+    if (st == OSP_EUNSTABLE) {
+      char why[512];
+      snprintf(why, sizeof why, "%s", osp_error_message());
+      return unstable_report(sim, why);
     }
+    if (st) return st;
     sphere_forces(sim);
     {
       TIMER_START(sim, OSP_T_REDUCE);
@@ -208,7 +319,11 @@ int osp_sim_run(osp_sim *sim, long n)
       TIMER_STOP(sim, OSP_T_REDUCE);
     }
     s->step++;
-    TIMER_STOP(sim, OSP_T_STEP);
+#ifndef OSP_NTIMING
+    sim->timer[OSP_T_STEP] += osp_wtime() - r.t_step;
+    sim->calls[OSP_T_STEP]++;
+#endif
+    done++;
   }
   return OSP_OK;
 }

@@ -20,6 +20,12 @@ int osp_contact_candidates(osp_system *sys, osp_neigh *nl, double skin2);
  *  number of threads). */
 void osp_contact_forces_cached(osp_system *sys, const osp_neigh *nl);
 
+/** The share of thread t of a team of `team` threads that runs this together (sim.c): the
+ *  forces of the spheres [nl->xsplit[t], nl->xsplit[t+1]) (the thread plan's ranges begin at
+ *  body boundaries), or all of them on thread 0 when the team is not the one planned for.
+ *  rows_fresh: the packed rows (nl->pk) were written by the sphere update of this step. */
+void osp_contact_forces_team(osp_system *sys, const osp_neigh *nl, int t, int team, int rows_fresh);
+
 /** 1 (default): on AVX-512 the fast loop reads one packed cache line per sphere instead of
  *  gathering from eight arrays; 0: the `omp simd` gathers (the tests compare the two). */
 extern int osp_contact_packed;
@@ -32,6 +38,8 @@ void osp_contact_forces_ref(osp_system *sys, const osp_neigh *nl);
 
 /** Add floor (z = 0) or cylindrical-wall forces. */
 void osp_contact_walls(osp_system *sys);
+/** The same on spheres [i0, i1) only. */
+void osp_contact_walls_range(osp_system *sys, int i0, int i1);
 
 /** Largest overlap as a fraction of the smaller radius, over listed pairs and the walls;
  *  *where gets the sphere concerned.  Used by the health checks, not in the hot loop. */

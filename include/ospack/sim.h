@@ -53,6 +53,8 @@ typedef struct osp_sim {
   double moved;          //!< bound on any sphere's displacement from the list build to the last scan [m]
   long scans;            //!< candidate scans so far (each build makes one)
   long scan_id;          //!< nl->nscan after the last of them (another scan of nl: rebuild)
+  double *slot;          //!< [cap_slot] the step team's per-thread largest displacements
+  int cap_slot;          //!< threads allocated in slot
   double timer[OSP_T_COUNT];  //!< accumulated seconds
   long calls[OSP_T_COUNT];    //!< timer calls
 } osp_sim;

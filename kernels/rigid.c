@@ -204,44 +204,65 @@ void osp_rigid_kick_drift(osp_system *s, double h, double dt)
   OVER_RANGES(s, s->nbody, osp_rigid_kick_drift_range(s, h, dt, lo, hi));
 }
 
-void osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *restrict rows)
+double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *restrict rows)
 {
+  /* restrict locals: through s-> every store to x[i] could alias every array, and GCC then
+   * reloads them all for each sphere */
+  const double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
+  const double *restrict L1 = s->Lb1, *restrict L2 = s->Lb2, *restrict L3 = s->Lb3;
+  const double *restrict I1 = s->I1, *restrict I2 = s->I2, *restrict I3 = s->I3;
+  const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z;
+  const double *restrict VX = s->VX, *restrict VY = s->VY, *restrict VZ = s->VZ;
+  const double *restrict ox = s->ox, *restrict oy = s->oy, *restrict oz = s->oz;
+  const double *restrict x0 = s->x0, *restrict y0 = s->y0, *restrict z0 = s->z0;
+  const double *restrict r = s->r, *restrict invm = s->invm;
+  const int *restrict first = s->first, *restrict count = s->count;
+  double *restrict x = s->x, *restrict y = s->y, *restrict z = s->z;
+  double *restrict vx = s->vx, *restrict vy = s->vy, *restrict vz = s->vz;
+  const double lx = s->periodic ? s->lx : 0.0, ly = s->periodic ? s->ly : 0.0;
+  const double ilx = s->periodic ? 1.0 / s->lx : 0.0, ily = s->periodic ? 1.0 / s->ly : 0.0;
+  double m = 0.0, probe = 0.0; /* probe: NaN once a displacement is not finite */
   for (int b = b0; b < b1; b++) {
     double A[9];
-    osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
-    double wb1 = s->Lb1[b] / s->I1[b], wb2 = s->Lb2[b] / s->I2[b], wb3 = s->Lb3[b] / s->I3[b];
-    double wx = A[0] * wb1 + A[1] * wb2 + A[2] * wb3;
-    double wy = A[3] * wb1 + A[4] * wb2 + A[5] * wb3;
-    double wz = A[6] * wb1 + A[7] * wb2 + A[8] * wb3;
-    const double X = s->X[b], Y = s->Y[b], Z = s->Z[b];
-    const double VX = s->VX[b], VY = s->VY[b], VZ = s->VZ[b];
-    const int i0 = s->first[b], i1 = i0 + s->count[b];
+    osp_quat_to_matrix(q0[b], q1[b], q2[b], q3[b], A);
+    const double wb1 = L1[b] / I1[b], wb2 = L2[b] / I2[b], wb3 = L3[b] / I3[b];
+    const double wx = A[0] * wb1 + A[1] * wb2 + A[2] * wb3;
+    const double wy = A[3] * wb1 + A[4] * wb2 + A[5] * wb3;
+    const double wz = A[6] * wb1 + A[7] * wb2 + A[8] * wb3;
+    const double X = PX[b], Y = PY[b], Z = PZ[b], U = VX[b], V = VY[b], W = VZ[b];
+    const int i0 = first[b], i1 = i0 + count[b];
     for (int i = i0; i < i1; i++) {
-      double ox = s->ox[i], oy = s->oy[i], oz = s->oz[i];
-      double dx = A[0] * ox + A[1] * oy + A[2] * oz;
-      double dy = A[3] * ox + A[4] * oy + A[5] * oz;
-      double dz = A[6] * ox + A[7] * oy + A[8] * oz;
-      const double x = X + dx, y = Y + dy, z = Z + dz;
-      const double vx = VX + wy * dz - wz * dy, vy = VY + wz * dx - wx * dz, vz = VZ + wx * dy - wy * dx;
-      s->x[i] = x;
-      s->y[i] = y;
-      s->z[i] = z;
-      s->vx[i] = vx;
-      s->vy[i] = vy;
-      s->vz[i] = vz;
+      const double dx = A[0] * ox[i] + A[1] * oy[i] + A[2] * oz[i];
+      const double dy = A[3] * ox[i] + A[4] * oy[i] + A[5] * oz[i];
+      const double dz = A[6] * ox[i] + A[7] * oy[i] + A[8] * oz[i];
+      const double xi = X + dx, yi = Y + dy, zi = Z + dz;
+      const double ui = U + wy * dz - wz * dy, vi = V + wz * dx - wx * dz, wi = W + wx * dy - wy * dx;
+      double ex = xi - x0[i], ey = yi - y0[i], ez = zi - z0[i];
+      ex -= lx * rint(ex * ilx);
+      ey -= ly * rint(ey * ily);
+      const double e2 = ex * ex + ey * ey + ez * ez;
+      m = e2 > m ? e2 : m; /* a max instruction, no branch */
+      probe += 0.0 * e2;
+      x[i] = xi;
+      y[i] = yi;
+      z[i] = zi;
+      vx[i] = ui;
+      vy[i] = vi;
+      vz[i] = wi;
       if (rows) {
         double *row = rows + 8 * (size_t)i;
-        row[0] = x;
-        row[1] = y;
-        row[2] = z;
-        row[3] = s->r[i];
-        row[4] = vx;
-        row[5] = vy;
-        row[6] = vz;
-        row[7] = s->invm[i];
+        row[0] = xi;
+        row[1] = yi;
+        row[2] = zi;
+        row[3] = r[i];
+        row[4] = ui;
+        row[5] = vi;
+        row[6] = wi;
+        row[7] = invm[i];
       }
     }
   }
+  return m + probe;
 }
 
 void osp_system_update_spheres(osp_system *s)

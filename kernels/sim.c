@@ -75,24 +75,6 @@ static int rescan(osp_sim *sim, double moved)
   return OSP_OK;
 }
 
-/* Largest squared displacement of spheres [i0, i1) since the last candidate scan (minimum
- * image in x, y); NaN when a position is. */
-static double disp2_range(const osp_system *s, int i0, int i1)
-{
-  const double lx = s->periodic ? s->lx : 0.0, ly = s->periodic ? s->ly : 0.0;
-  const double ilx = s->periodic ? 1.0 / s->lx : 0.0, ily = s->periodic ? 1.0 / s->ly : 0.0;
-  double m = 0.0;
-#pragma omp simd reduction(max : m)
-  for (int i = i0; i < i1; i++) {
-    double dx = s->x[i] - s->x0[i], dy = s->y[i] - s->y0[i], dz = s->z[i] - s->z0[i];
-    dx -= lx * rint(dx * ilx);
-    dy -= ly * rint(dy * ily);
-    double d2 = dx * dx + dy * dy + dz * dz;
-    m = d2 > m || d2 != d2 ? d2 : m;
-  }
-  return m;
-}
-
 /* Pair and wall forces on the spheres (the body reduction is the caller's). */
 static void sphere_forces(osp_sim *sim)
 {
@@ -217,8 +199,7 @@ static void run_team(team_run *r, int t, int team)
     double d2 = 0.0;
     {
       TIMER_START(sim, OSP_T_SPHERES);
-      osp_system_update_spheres_range(s, b0, b1, rows);
-      r->slot[t] = disp2_range(s, s0, s1);
+      r->slot[t] = osp_system_update_spheres_range(s, b0, b1, rows);
       if (team > 1) {
 #pragma omp barrier
       }

@@ -23,10 +23,11 @@ void osp_rigid_reduce_kick(osp_system *sys, double h);
 /** The fused halves and the sphere update on bodies [b0, b1) only, for a team that shares
  *  the bodies out itself (sim.c); the functions above run these over all bodies, on the
  *  OpenMP team when the system is threaded.  rows, when not NULL, gets each sphere's packed
- *  row for the AVX-512 pair loop (x y z r vx vy vz invm). */
+ *  row for the AVX-512 pair loop (x y z r vx vy vz invm).  The sphere update returns the
+ *  largest squared displacement of its spheres from x0 y0 z0 (minimum image; NaN if any). */
 void osp_rigid_kick_drift_range(osp_system *sys, double h, double dt, int b0, int b1);
 void osp_rigid_reduce_kick_range(osp_system *sys, double h, int b0, int b1);
-void osp_system_update_spheres_range(osp_system *sys, int b0, int b1, double *rows);
+double osp_system_update_spheres_range(osp_system *sys, int b0, int b1, double *rows);
 
 /** Rotation matrix (body -> space, row-major) of a unit quaternion. */
 void osp_quat_to_matrix(double q0, double q1, double q2, double q3, double A[9]);

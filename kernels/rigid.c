@@ -148,6 +148,7 @@ static void rotate_range(osp_system *s, double dt, int b0, int b1)
   double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
   double *restrict L1 = s->Lb1, *restrict L2 = s->Lb2, *restrict L3 = s->Lb3;
   const double *restrict I1 = s->I1, *restrict I2 = s->I2, *restrict I3 = s->I3;
+  const double *restrict iI1 = s->iI1, *restrict iI2 = s->iI2, *restrict iI3 = s->iI3;
   int *restrict ok = s->flag;
   int slow = 0;
 #pragma omp simd reduction(+ : slow)
@@ -156,7 +157,7 @@ static void rotate_range(osp_system *s, double dt, int b0, int b1)
     const int use = small_rotation(l1, l2, l3, I1[b], I2[b], I3[b], dt);
     ok[b] = use;
     slow += !use;
-    rotate_one(&a0, &a1, &a2, &a3, &l1, &l2, &l3, 1.0 / I1[b], 1.0 / I2[b], 1.0 / I3[b], dt, 1);
+    rotate_one(&a0, &a1, &a2, &a3, &l1, &l2, &l3, iI1[b], iI2[b], iI3[b], dt, 1);
     q0[b] = use ? a0 : q0[b];
     q1[b] = use ? a1 : q1[b];
     q2[b] = use ? a2 : q2[b];
@@ -168,8 +169,7 @@ static void rotate_range(osp_system *s, double dt, int b0, int b1)
   if (slow)
     for (int b = b0; b < b1; b++)
       if (!ok[b])
-        rotate_one(&q0[b], &q1[b], &q2[b], &q3[b], &L1[b], &L2[b], &L3[b], 1.0 / I1[b],
-                   1.0 / I2[b], 1.0 / I3[b], dt, 0);
+        rotate_one(&q0[b], &q1[b], &q2[b], &q3[b], &L1[b], &L2[b], &L3[b], iI1[b], iI2[b], iI3[b], dt, 0);
 }
 
 void osp_rigid_kick(osp_system *s, double h)
@@ -210,7 +210,7 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
    * reloads them all for each sphere */
   const double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
   const double *restrict L1 = s->Lb1, *restrict L2 = s->Lb2, *restrict L3 = s->Lb3;
-  const double *restrict I1 = s->I1, *restrict I2 = s->I2, *restrict I3 = s->I3;
+  const double *restrict iI1 = s->iI1, *restrict iI2 = s->iI2, *restrict iI3 = s->iI3;
   const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z;
   const double *restrict VX = s->VX, *restrict VY = s->VY, *restrict VZ = s->VZ;
   const double *restrict ox = s->ox, *restrict oy = s->oy, *restrict oz = s->oz;
@@ -225,7 +225,7 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
   for (int b = b0; b < b1; b++) {
     double A[9];
     osp_quat_to_matrix(q0[b], q1[b], q2[b], q3[b], A);
-    const double wb1 = L1[b] / I1[b], wb2 = L2[b] / I2[b], wb3 = L3[b] / I3[b];
+    const double wb1 = L1[b] * iI1[b], wb2 = L2[b] * iI2[b], wb3 = L3[b] * iI3[b];
     const double wx = A[0] * wb1 + A[1] * wb2 + A[2] * wb3;
     const double wy = A[3] * wb1 + A[4] * wb2 + A[5] * wb3;
     const double wz = A[6] * wb1 + A[7] * wb2 + A[8] * wb3;

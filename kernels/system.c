@@ -30,7 +30,8 @@ void osp_params_defaults(osp_params *p)
       F_(y0) F_(z0)
 #define BODY_DOUBLES(F_)                                                                        \
   F_(X) F_(Y) F_(Z) F_(VX) F_(VY) F_(VZ) F_(q0) F_(q1) F_(q2) F_(q3) F_(Lb1) F_(Lb2) F_(Lb3) F_(FX) F_(FY)   \
-      F_(FZ) F_(TX) F_(TY) F_(TZ) F_(mass) F_(I1) F_(I2) F_(I3)
+      F_(FZ) F_(TX) F_(TY) F_(TZ) F_(mass) F_(I1) F_(I2) F_(I3)  \
+      F_(iI1) F_(iI2) F_(iI3)
 #define BODY_INTS(F_) F_(first) F_(count) F_(id) F_(flag)
 
 int osp_system_create(osp_system **out, const osp_shape *shape, int nbody, double lx, double ly,
@@ -87,6 +88,9 @@ int osp_system_create(osp_system **out, const osp_shape *shape, int nbody, doubl
     s->I1[b] = m * shape->inertia[0];
     s->I2[b] = m * shape->inertia[1];
     s->I3[b] = m * shape->inertia[2];
+    s->iI1[b] = 1.0 / s->I1[b];
+    s->iI2[b] = 1.0 / s->I2[b];
+    s->iI3[b] = 1.0 / s->I3[b];
     s->q0[b] = 1.0;
     s->first[b] = b * shape->n;
     s->count[b] = shape->n;
@@ -175,6 +179,6 @@ int osp_system_permute(osp_system *s, const int *perm)
 double osp_system_bytes_per_sphere(const osp_system *s)
 {
   double per_sphere = 17.0 * sizeof(double) + sizeof(int);
-  double per_body = 23.0 * sizeof(double) + 3.0 * sizeof(int);
+  double per_body = 26.0 * sizeof(double) + 3.0 * sizeof(int);
   return per_sphere + per_body * s->nbody / (double)s->nsph;
 }

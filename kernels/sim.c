@@ -55,11 +55,23 @@ static int rebuild(osp_sim *sim)
   OSP_TRY(osp_contact_candidates(s, sim->nl, sim->skin2));
   mark_positions(s);
   sim->moved = 0.0;
+  sim->scan_step = s->step;
   sim->scans++;
   sim->scan_id = sim->nl->nscan;
   sim->builds_since_sort++;
   TIMER_STOP(sim, OSP_T_NEIGH);
   return OSP_OK;
+}
+
+/* Candidate skin for the next epoch, from the fastest sphere of the last one (it moved d in
+ * `steps` steps): wide enough that the next epoch lasts about OSP_SCAN_STEPS steps at that
+ * speed, between OSP_SKIN2_MIN_FRAC and OSP_SKIN2_FRAC of the list skin.  A settled bed gets the
+ * narrowest (fewest candidates, rare rescans), a pour a wider one. */
+static double next_skin2(const osp_sim *sim, double d, long steps)
+{
+  const double skin = sim->sys->par.skin, lo = OSP_SKIN2_MIN_FRAC * skin, hi = OSP_SKIN2_FRAC * skin;
+  const double want = 2.0 * d / (double)(steps > 0 ? steps : 1) * OSP_SCAN_STEPS;
+  return want < lo ? lo : (want > hi ? hi : want);
 }
 
 /* Rescan the candidates from the list (the spheres moved skin2/2 since the last scan). */
@@ -69,6 +81,7 @@ static int rescan(osp_sim *sim, double moved)
   OSP_TRY(osp_contact_candidates(sim->sys, sim->nl, sim->skin2));
   mark_positions(sim->sys);
   sim->moved = moved;
+  sim->scan_step = sim->sys->step;
   sim->scans++;
   sim->scan_id = sim->nl->nscan;
   TIMER_STOP(sim, OSP_T_SCAN);
@@ -210,7 +223,10 @@ static void run_team(team_run *r, int t, int team)
     /* the list or its candidates changed behind the simulation's back (a benchmark, a test):
      * start afresh rather than trust them */
     const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
-    if (sqrt(d2) > half2 || !(d2 == d2) || foreign) { /* every thread takes the same branch */
+    /* a long quiet epoch: rescan with a narrower candidate skin */
+    const long quiet = s->step + 1 - sim->scan_step;
+    const int narrow = quiet >= 4 * OSP_SCAN_STEPS && next_skin2(sim, sqrt(d2), quiet) < 0.5 * sim->skin2;
+    if (sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow) { /* every thread takes the same branch */
       if (lead) {
         r->refresh = 1;
         r->d2 = d2;
@@ -255,7 +271,7 @@ static void run_team(team_run *r, int t, int team)
 int osp_sim_run(osp_sim *sim, long n)
 {
   osp_system *s = sim->sys;
-  const double half = 0.5 * s->dt, build_lim = 0.5 * (s->par.skin - sim->skin2);
+  const double half = 0.5 * s->dt;
   long done = 0;
   while (done < n) {
     const osp_neigh *nl = sim->nl;
@@ -285,6 +301,8 @@ int osp_sim_run(osp_sim *sim, long n)
      * the displacements since its build may have reached (skin - skin2)/2 */
     const double d2 = r.d2, d = sqrt(d2);
     const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
+    if (d2 == d2 && !foreign) sim->skin2 = next_skin2(sim, d, s->step + 1 - sim->scan_step);
+    const double build_lim = 0.5 * (s->par.skin - sim->skin2);
     int st = d2 == d2 && !foreign && sim->moved + d <= build_lim ? rescan(sim, sim->moved + d)
                                                                  : rebuild(sim);
     if (st == OSP_EUNSTABLE) {

@@ -24,9 +24,17 @@
 
 #include <stdio.h>
 
-/** Candidate skin as a fraction of the list skin (measured: perf/README.md). */
+/** Candidate skin: at most OSP_SKIN2_FRAC, at least OSP_SKIN2_MIN_FRAC of the list skin, chosen
+ *  at each scan so that the next scan comes after about OSP_SCAN_STEPS steps at the speed of
+ *  the fastest sphere (measured: perf/README.md). */
 #ifndef OSP_SKIN2_FRAC
 #define OSP_SKIN2_FRAC 0.25
+#endif
+#ifndef OSP_SKIN2_MIN_FRAC
+#define OSP_SKIN2_MIN_FRAC 0.02
+#endif
+#ifndef OSP_SCAN_STEPS
+#define OSP_SCAN_STEPS 40
 #endif
 
 /** Timer table (CoMD style): enum plus names, indentation shows nesting. */
@@ -49,7 +57,8 @@ typedef struct osp_sim {
   osp_neigh *nl;         //!< owned
   int use_ref;           //!< 1: reference force kernel
   int builds_since_sort; //!< neighbour builds since the last Morton sort
-  double skin2;          //!< skin of the candidate pairs [m]
+  double skin2;          //!< skin of the candidate pairs [m] (of the current scan)
+  long scan_step;        //!< the step of the last scan
   double moved;          //!< bound on any sphere's displacement from the list build to the last scan [m]
   long scans;            //!< candidate scans so far (each build makes one)
   long scan_id;          //!< nl->nscan after the last of them (another scan of nl: rebuild)

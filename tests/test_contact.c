@@ -172,6 +172,36 @@ static void test_candidates_exact(void **state)
 
 /* Along a trajectory with rescans and rebuilds, every overlapping pair (brute force) is a
  * candidate at every step, also after a foreign scan of the simulation's list. */
+/* Every overlapping pair (brute force) is a candidate now. */
+static void check_candidates(const osp_sim *sim, int step)
+{
+  const osp_system *s = sim->sys;
+  const osp_neigh *nl = sim->nl;
+  long brute = 0, cand = 0;
+  for (int i = 0; i < s->nsph; i++)
+    for (int j = i + 1; j < s->nsph; j++) {
+      if (s->body[i] == s->body[j]) continue;
+      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+      dx -= s->lx * rint(dx / s->lx);
+      dy -= s->ly * rint(dy / s->ly);
+      double rc = s->r[i] + s->r[j];
+      brute += dx * dx + dy * dy + dz * dz < rc * rc;
+    }
+  for (int t = 0; t < nl->xnt; t++)
+    for (int q = nl->cx[t]; q < nl->cn[t]; q++) {
+      int i = nl->ci[t][q], j = nl->cj[t][q];
+      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+      dx -= s->lx * rint(dx / s->lx);
+      dy -= s->ly * rint(dy / s->ly);
+      double rc = s->r[i] + s->r[j];
+      cand += dx * dx + dy * dy + dz * dz < rc * rc;
+    }
+  if (cand != brute) fail_msg("step %d: %ld overlapping pairs, %ld of them candidates", step, brute, cand);
+}
+
+/* Along a trajectory with rescans and rebuilds, every overlapping pair is a candidate at every
+ * step, also after a foreign scan of the simulation's list; a quiet system then narrows its
+ * candidate skin and still misses none. */
 static void test_candidates_trajectory(void **state)
 {
   (void)state;
@@ -179,37 +209,26 @@ static void test_candidates_trajectory(void **state)
   osp_system *s = sim->sys;
   s->dt = 2e-7; /* ~1 m/s: a sphere moves skin2/2 in ~ 100 steps */
   long scans0 = sim->scans, builds0 = sim->nl->builds;
+  const double skin2_0 = sim->skin2;
   for (int step = 0; step < 600; step++) {
     if (step == 300) { /* a scan behind the simulation's back (skin2 = 0): it must notice */
       assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
       builds0--; /* the rebuild it causes is not one of the two kinds counted below */
     }
     if (osp_sim_run(sim, 1)) fail_msg("%s", osp_error_message());
-    const osp_neigh *nl = sim->nl;
-    long brute = 0, cand = 0;
-    for (int i = 0; i < s->nsph; i++)
-      for (int j = i + 1; j < s->nsph; j++) {
-        if (s->body[i] == s->body[j]) continue;
-        double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
-        dx -= s->lx * rint(dx / s->lx);
-        dy -= s->ly * rint(dy / s->ly);
-        double rc = s->r[i] + s->r[j];
-        brute += dx * dx + dy * dy + dz * dz < rc * rc;
-      }
-    for (int t = 0; t < nl->xnt; t++)
-      for (int q = nl->cx[t]; q < nl->cn[t]; q++) {
-        int i = nl->ci[t][q], j = nl->cj[t][q];
-        double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
-        dx -= s->lx * rint(dx / s->lx);
-        dy -= s->ly * rint(dy / s->ly);
-        double rc = s->r[i] + s->r[j];
-        cand += dx * dx + dy * dy + dz * dz < rc * rc;
-      }
-    if (cand != brute) fail_msg("xnt %d step %d: %ld overlapping pairs, %ld of them candidates", nl->xnt, step, brute, cand);
+    check_candidates(sim, step);
   }
   /* both kinds of refresh happened */
   assert_true(sim->scans - (sim->nl->builds - builds0) > scans0);
   assert_true(sim->nl->builds > builds0);
+  /* quiet: the bodies stopped, a small step */
+  for (int b = 0; b < s->nbody; b++) s->VX[b] = s->VY[b] = s->VZ[b] = s->Lb1[b] = s->Lb2[b] = s->Lb3[b] = 0.0;
+  s->dt = 2e-9;
+  for (int step = 0; step < 8 * OSP_SCAN_STEPS; step++) {
+    if (osp_sim_run(sim, 1)) fail_msg("%s", osp_error_message());
+    check_candidates(sim, 600 + step);
+  }
+  if (!(sim->skin2 < 0.5 * skin2_0)) fail_msg("candidate skin %g m, was %g m: not narrowed", sim->skin2, skin2_0);
   osp_sim_destroy(&sim);
 }
 

@@ -57,16 +57,23 @@ typedef struct pair_ctx {
   double *restrict fx, *restrict fy, *restrict fz;
   double lx, ly, ilx, ily, c43E, alpha;
   double *restrict pk; //!< [8 n] x y z r vx vy vz invm of each sphere: one cache line (AVX-512 path)
+  int uniform;         //!< every sphere has the same radius and mass: kn and m* are kn0, ms0
+  double kn0, ms0;
 } pair_ctx;
 
 int osp_contact_packed = 1;
 
-static pair_ctx make_ctx(osp_system *s)
+static pair_ctx make_ctx(osp_system *s, const osp_neigh *nl)
 {
   pair_ctx c = {s->x, s->y, s->z, s->r, s->vx, s->vy, s->vz, s->invm, s->fx, s->fy, s->fz,
                 s->periodic ? s->lx : 0.0, s->periodic ? s->ly : 0.0,
                 s->periodic ? 1.0 / s->lx : 0.0, s->periodic ? 1.0 / s->ly : 0.0,
-                (4.0 / 3.0) * s->hertz.E_star, s->hertz.alpha, NULL};
+                (4.0 / 3.0) * s->hertz.E_star, s->hertz.alpha, NULL, nl->cuniform, 0.0, 0.0};
+  if (c.uniform && s->nsph > 0) { /* the same expressions as per pair, on the same inputs */
+    const double ri = s->r[0], rj = s->r[0], rc = ri + rj;
+    c.kn0 = c.c43E * sqrt(ri * rj / rc);
+    c.ms0 = 1.0 / (s->invm[0] + s->invm[0]);
+  }
   return c;
 }
 
@@ -133,9 +140,11 @@ static inline void force8(const pair_ctx *restrict c, const int *restrict ib, co
                                            _mm512_mul_pd(_mm512_sub_pd(b[5], a[5]), dy)),
                              _mm512_mul_pd(_mm512_sub_pd(b[6], a[6]), dz));
   vn = _mm512_mul_pd(vn, inv_d);
-  const __m512d kn = _mm512_mul_pd(_mm512_set1_pd(c->c43E),
-                                   _mm512_sqrt_pd(_mm512_div_pd(_mm512_mul_pd(a[3], b[3]), rc)));
-  const __m512d ms = _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_add_pd(a[7], b[7]));
+  const __m512d kn = c->uniform ? _mm512_set1_pd(c->kn0)
+                                : _mm512_mul_pd(_mm512_set1_pd(c->c43E),
+                                                _mm512_sqrt_pd(_mm512_div_pd(_mm512_mul_pd(a[3], b[3]), rc)));
+  const __m512d ms = c->uniform ? _mm512_set1_pd(c->ms0)
+                                : _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_add_pd(a[7], b[7]));
   const __m512d sd = _mm512_sqrt_pd(dp);
   __m512d f = _mm512_add_pd(
       _mm512_mul_pd(_mm512_mul_pd(kn, dp), sd),
@@ -157,7 +166,8 @@ static void force_soa(const pair_ctx *restrict c, const int *restrict ib, const 
   const double *restrict vx = c->vx, *restrict vy = c->vy, *restrict vz = c->vz;
   const double *restrict invm = c->invm;
   const double lx = c->lx, ly = c->ly, ilx = c->ilx, ily = c->ily;
-  const double c43E = c->c43E, alpha = c->alpha;
+  const double c43E = c->c43E, alpha = c->alpha, kn0 = c->kn0, ms0 = c->ms0;
+  const int uniform = c->uniform;
 #pragma omp simd
   for (int q = 0; q < np; q++) {
     const int i = ib[q], j = jb[q];
@@ -171,8 +181,8 @@ static void force_soa(const pair_ctx *restrict c, const int *restrict ib, const 
     const double inv_d = 1.0 / d;
     /* closing speed along n = (xi - xj)/d */
     const double vn = ((vx[j] - vx[i]) * dx + (vy[j] - vy[i]) * dy + (vz[j] - vz[i]) * dz) * inv_d;
-    const double kn = c43E * sqrt(ri * rj / rc);
-    const double ms = 1.0 / (invm[i] + invm[j]);
+    const double kn = uniform ? kn0 : c43E * sqrt(ri * rj / rc);
+    const double ms = uniform ? ms0 : 1.0 / (invm[i] + invm[j]);
     const double sd = sqrt(dp);
     double f = kn * dp * sd + alpha * sqrt(ms * kn * sd) * vn;
     f = f > 0.0 ? f * inv_d : 0.0; /* 0 when apart: dp = 0 */
@@ -408,7 +418,7 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
     if (!nl->pk) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
   }
 #endif
-  const pair_ctx c = make_ctx(s);
+  const pair_ctx c = make_ctx(s, nl);
 #pragma omp parallel num_threads(nt) if (nt > 1)
   {
 #ifdef _OPENMP
@@ -420,6 +430,9 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
     else if (t == 0) /* a smaller team than planned: thread 0 scans for all */
       for (int u = 0; u < nt; u++) scan_thread(&c, nl, u, skin2);
   }
+  int uniform = 1; /* one radius and one mass: the force loop then skips 1 sqrt and 2 divisions */
+  for (int i = 1; i < s->nsph && uniform; i++) uniform = s->r[i] == s->r[0] && s->invm[i] == s->invm[0];
+  nl->cuniform = uniform;
   nl->cskin = skin2;
   nl->cbuild = nl->builds;
   nl->nscan++;
@@ -463,7 +476,7 @@ static void pack_rows(const pair_ctx *c, int i0, int i1)
 void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team, int rows_fresh)
 {
   const int nt = nl->xnt, n = s->nsph;
-  pair_ctx c = make_ctx(s);
+  pair_ctx c = make_ctx(s, nl);
 #ifdef __AVX512F__
   if (osp_contact_packed && nl->cap_pk >= n) c.pk = nl->pk;
 #endif

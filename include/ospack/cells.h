@@ -69,6 +69,7 @@ typedef struct osp_neigh {
   int *cx, *cn;       //!< [xnt] cross candidates, all candidates of each thread
   double cskin;       //!< skin of the candidates [m]
   long cbuild;        //!< the build they were scanned from
+  int cuniform;       //!< every sphere had the same radius and mass at the scan
   long nscan;         //!< candidate scans so far (a simulation checks that the last was its own)
   double *pk;         //!< [8 cap_pk] x y z r vx vy vz invm per sphere, one cache line (AVX-512 loop)
   int cap_pk;         //!< spheres allocated in pk

@@ -12,8 +12,8 @@
 #include "ospack/system.h"
 
 /** Candidates of the fast pair loop: the listed pairs with |xi - xj| < ri + rj + skin2
- *  (0 <= skin2 <= the list's skin), split by thread.  Valid until a sphere moves skin2/2 or the
- *  list is rebuilt; the caller keeps count (sim.c).  OSP_ENOMEM or OSP_EINVAL on failure. */
+ *  (0 <= skin2 <= the list's skin), split by thread.  Valid until a sphere moves skin2/2, the
+ *  radii or masses change or the list is rebuilt; the caller keeps count (sim.c).  OSP_ENOMEM or OSP_EINVAL on failure. */
 int osp_contact_candidates(osp_system *sys, osp_neigh *nl, double skin2);
 
 /** Fast pair forces over the current candidates (vectorised, threaded, the same result on any

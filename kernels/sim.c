@@ -20,7 +20,7 @@ const char *const osp_timer_names[OSP_T_COUNT] = {
 
 #ifdef OSP_NTIMING
 #define TIMER_START(sim, t)
-#define TIMER_STOP(sim, t)
+#define TIMER_STOP(sim, t) ((void)0)
 #else
 #define TIMER_START(sim, t) double t0_##t = osp_wtime()
 #define TIMER_STOP(sim, t)                                                                     \

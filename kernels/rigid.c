@@ -305,9 +305,48 @@ void osp_rigid_reduce(osp_system *s)
 
 void osp_rigid_reduce_kick_range(osp_system *s, double h, int b0, int b1)
 {
+  /* reduce_body then kick_body, on restrict locals (through s-> every store could alias every
+   * array) with the force and torque kept in registers: the same operations in the same order */
+  const double *restrict x = s->x, *restrict y = s->y, *restrict z = s->z;
+  const double *restrict fxs = s->fx, *restrict fys = s->fy, *restrict fzs = s->fz;
+  const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z, *restrict mass = s->mass;
+  const double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
+  double *restrict FX = s->FX, *restrict FY = s->FY, *restrict FZ = s->FZ;
+  double *restrict TX = s->TX, *restrict TY = s->TY, *restrict TZ = s->TZ;
+  double *restrict VX = s->VX, *restrict VY = s->VY, *restrict VZ = s->VZ;
+  double *restrict L1 = s->Lb1, *restrict L2 = s->Lb2, *restrict L3 = s->Lb3;
+  const int *restrict first = s->first, *restrict count = s->count;
+  const double g = s->par.g;
   for (int b = b0; b < b1; b++) {
-    reduce_body(s, b);
-    kick_body(s, b, h);
+    double fx = 0, fy = 0, fz = 0, tx = 0, ty = 0, tz = 0;
+    const double X = PX[b], Y = PY[b], Z = PZ[b];
+    const int i0 = first[b], i1 = i0 + count[b];
+    for (int i = i0; i < i1; i++) {
+      const double dx = x[i] - X, dy = y[i] - Y, dz = z[i] - Z;
+      const double ax = fxs[i], ay = fys[i], az = fzs[i];
+      fx += ax;
+      fy += ay;
+      fz += az;
+      tx += dy * az - dz * ay;
+      ty += dz * ax - dx * az;
+      tz += dx * ay - dy * ax;
+    }
+    fz = fz - mass[b] * g;
+    FX[b] = fx;
+    FY[b] = fy;
+    FZ[b] = fz;
+    TX[b] = tx;
+    TY[b] = ty;
+    TZ[b] = tz;
+    const double im = h / mass[b];
+    VX[b] += im * fx;
+    VY[b] += im * fy;
+    VZ[b] += im * fz;
+    double A[9];
+    osp_quat_to_matrix(q0[b], q1[b], q2[b], q3[b], A);
+    L1[b] += h * (A[0] * tx + A[3] * ty + A[6] * tz);
+    L2[b] += h * (A[1] * tx + A[4] * ty + A[7] * tz);
+    L3[b] += h * (A[2] * tx + A[5] * ty + A[8] * tz);
   }
 }
 

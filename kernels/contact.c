@@ -47,6 +47,10 @@
 
 /* pairs per block: the block's gathered data stay in L1 between its passes */
 #define OSP_PAIR_BLOCK 256
+/* candidates ahead whose rows the AVX-512 loop prefetches */
+#ifndef OSP_PREFETCH
+#define OSP_PREFETCH 32
+#endif
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -198,7 +202,16 @@ static void force_packed(const pair_ctx *restrict c, const int *restrict ib, con
                          int np, double *restrict fbx, double *restrict fby, double *restrict fbz)
 {
   int q = 0;
-  for (; q + 8 <= np; q += 8) force8(c, ib + q, jb + q, fbx + q, fby + q, fbz + q);
+  for (; q + 8 <= np; q += 8) {
+    /* the rows OSP_PREFETCH candidates ahead: far second members miss the caches at 100,000
+     * trimers (1.20x there with 32 ahead, 1.09x with 16; prefetching the scatter's force
+     * entries too gave nothing); no change at 10,000 */
+    for (int k = q + OSP_PREFETCH; k < q + OSP_PREFETCH + 8 && k < np; k++) {
+      _mm_prefetch((const char *)(c->pk + 8 * (size_t)jb[k]), _MM_HINT_T0);
+      _mm_prefetch((const char *)(c->pk + 8 * (size_t)ib[k]), _MM_HINT_T0);
+    }
+    force8(c, ib + q, jb + q, fbx + q, fby + q, fbz + q);
+  }
   if (q < np) {
     int it[8], jt[8];
     double tx[8], ty[8], tz[8];

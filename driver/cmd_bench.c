@@ -230,7 +230,7 @@ int cmd_bench(int argc, char **argv)
     first = 2;
   }
 
-  bench_opts o = {10000, 0, 5, 1, 0, 300, 100, 0.4, NULL, NULL, NULL, 0, 0, 0, 0, 0, 0};
+  bench_opts o = {10000, 0, 5, 1, 0, 300, 200, 0.4, NULL, NULL, NULL, 0, 0, 0, 0, 0, 0};
   const int M = S_STEPS | S_THREADS | S_SCALING | S_RUN | S_ALL; /* suites on a bed */
   opt_entry table[] = {
       {{"particles", 'N', CLI_INT, &o.particles, 1, 400000, "N",
@@ -248,7 +248,7 @@ int cmd_bench(int argc, char **argv)
       {{"template-time", 0, CLI_REAL, &o.template_time, 0.05, 10, "S",
         "simulated time of the template pour [s] [0.4]", 0}, M},
       {{"relax", 0, CLI_INT, &o.relax, 0, 1000000, "K",
-        "steps at the real stiffness before timing [100; run: 0]", 0}, M},
+        "steps at the real stiffness before timing (enough for the candidate skin to narrow) [200; run: 0]", 0}, M},
       {{"million", 0, CLI_FLAG, &o.million, 0, -1, NULL, "add the 1,000,002-sphere bed (333,334 trimers)", 0},
        S_SCALING},
       {{"csv", 0, CLI_STRING, &o.csv, 0, -1, "FILE", "write the scaling points as CSV", 0}, S_SCALING},

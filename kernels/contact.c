@@ -1,9 +1,10 @@
 /** \file contact.c  Vectorised frictionless Hertz pair forces (see hertz.h for the law).
  *
  * Two levels of lists.  The neighbour list (cells.c) holds every pair within ri + rj + skin;
- * from it osp_contact_candidates keeps the pairs within ri + rj + skin2 (skin2 < skin: the
- * "candidates", about 1.3 times the overlapping pairs), and osp_contact_forces_cached runs over
- * the candidates only, step after step, until a sphere has moved skin2/2 (sim.c decides).  A
+ * from it osp_contact_candidates keeps the pairs within ri + rj + skin2 (skin2 < skin, chosen
+ * by sim.c from the spheres' speed: the "candidates", 1.5-2 times the overlapping pairs), and
+ * osp_contact_forces_cached runs over the candidates only, step after step, until a sphere
+ * has moved skin2/2 (sim.c decides).  A
  * candidate that does not overlap gets an exact zero force (the Hertz law vanishes with the
  * overlap), so no per-step test is needed and the result is the same, bit for bit, as over
  * the overlapping pairs alone.
@@ -11,21 +12,24 @@
  * The candidate scan (pass A) runs `omp simd` over blocks of OSP_PAIR_BLOCK listed pairs (a
  * flag per pair, gathers of x y z r of both members), then compacts the block's candidates'
  * members with a scalar branch-free loop.  The force loop (pass B) works on a block of
- * candidates, ~48 flops with 4 sqrt and 3 divisions per pair, results to a block buffer in L1;
+ * candidates, ~48 flops with 4 sqrt and 3 divisions per pair (2 and 1 when every sphere has
+ * the same radius and mass: kn and m* are then computed once), results to a block buffer in L1;
  * then S scatters them, +f on i and -f on j, in pair order.  A sphere's forces are thus summed
  * from 0 in the order of the pairs that hold it: first those where it is the second member
  * (they come earlier in the list, since i < j), then its own.
  *
  * Pass B has two forms.  Portable: `omp simd` with 16 gathers per pair from the system's
  * arrays (x y z r vx vy vz invm of both members).  With AVX-512: the eight values of each
- * sphere are first packed into one 64-byte row (one cache line, written once per call), and
- * eight pairs at a time load 16 rows and transpose them in registers (24 shuffles per 8 x 8
- * block) instead of gathering 128 doubles: the gathers were ~3/4 of the loop's time.  Both
+ * sphere sit in one 64-byte row (one cache line; written by the sphere update in a step, or
+ * packed here when the loop is called on its own), and eight pairs at a time load 16 rows and
+ * transpose them in registers (24 shuffles per 8 x 8 block) instead of gathering 128 doubles
+ * (the gathers were ~3/4 of the loop's time), prefetching the rows 32 candidates ahead.  Both
  * forms do the same operations in the same order (no FMA contraction in this build), so they
  * agree bit for bit (tests/test_contact.c).
  *
  * Threads: thread t owns the spheres [s_t, s_t+1), chosen so that each holds about the same
- * number of listed pairs, and writes only their forces.  Its candidates are first its "cross"
+ * number of listed pairs (and begins at a body boundary: sim.c gives the thread the bodies
+ * too), and writes only their forces.  Its candidates are first its "cross"
  * pairs, those of lower threads whose second member it owns (earlier in pair order than all
  * its own; recomputed by it, with only their -f applied), then its own pairs, of which it skips
  * the -f on second members above its range (the next thread's cross pairs).  Every sphere
@@ -420,6 +424,9 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
   if (!(skin2 >= 0.0) || skin2 > nl->skin)
     return OSP_ERROR(OSP_EINVAL, "candidate skin %g m outside [0, the list's skin %g m]", skin2,
                      nl->skin);
+  if (nl->n != s->nsph)
+    return OSP_ERROR(OSP_EINVAL, "the neighbour list holds %d spheres, the system %d: rebuild it first",
+                     nl->n, s->nsph);
   const int nt = team_size(s->nsph);
   if (plan_threads(nl, nt, s))
     return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
@@ -504,12 +511,15 @@ void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team
     for (int u = 0; u < nt; u++) force_thread(&c, nl, u);
 }
 
-void osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
+int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
 {
+  if (nl->cbuild != nl->builds || nl->xbuild != nl->builds || nl->n != s->nsph)
+    return OSP_ERROR(OSP_EINVAL, "the pair loop's candidates are older than the neighbour list: "
+                                 "scan them first (osp_contact_candidates)");
   const int nt = nl->xnt;
   if (nt <= 1) {
     osp_contact_forces_team(s, nl, 0, 1, 0);
-    return;
+    return OSP_OK;
   }
 #pragma omp parallel num_threads(nt)
   {
@@ -517,11 +527,11 @@ void osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
     osp_contact_forces_team(s, nl, omp_get_thread_num(), omp_get_num_threads(), 0);
 #endif
   }
+  return OSP_OK;
 }
 
 int osp_contact_forces(osp_system *s, osp_neigh *nl)
 {
   OSP_TRY(osp_contact_candidates(s, nl, 0.0));
-  osp_contact_forces_cached(s, nl);
-  return OSP_OK;
+  return osp_contact_forces_cached(s, nl);
 }

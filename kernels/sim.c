@@ -88,32 +88,29 @@ static int rescan(osp_sim *sim, double moved)
   return OSP_OK;
 }
 
-/* Pair and wall forces on the spheres (the body reduction is the caller's). */
-static void sphere_forces(osp_sim *sim)
+/* Pair and wall forces on the spheres (the body reduction is the caller's), right after a
+ * rebuild or rescan. */
+static int sphere_forces(osp_sim *sim)
 {
   osp_system *s = sim->sys;
   TIMER_START(sim, OSP_T_FORCE);
   if (sim->use_ref) osp_contact_forces_ref(s, sim->nl);
-  else osp_contact_forces_cached(s, sim->nl);
+  else OSP_TRY(osp_contact_forces_cached(s, sim->nl));
   TIMER_STOP(sim, OSP_T_FORCE);
   TIMER_START(sim, OSP_T_WALL);
   osp_contact_walls(s);
   TIMER_STOP(sim, OSP_T_WALL);
-}
-
-static void forces(osp_sim *sim)
-{
-  sphere_forces(sim);
-  TIMER_START(sim, OSP_T_REDUCE);
-  osp_rigid_reduce(sim->sys);
-  TIMER_STOP(sim, OSP_T_REDUCE);
+  return OSP_OK;
 }
 
 int osp_sim_refresh(osp_sim *sim)
 {
   osp_system_update_spheres(sim->sys);
   OSP_TRY(rebuild(sim));
-  forces(sim);
+  OSP_TRY(sphere_forces(sim));
+  TIMER_START(sim, OSP_T_REDUCE);
+  osp_rigid_reduce(sim->sys);
+  TIMER_STOP(sim, OSP_T_REDUCE);
   return OSP_OK;
 }
 
@@ -311,7 +308,7 @@ int osp_sim_run(osp_sim *sim, long n)
       return unstable_report(sim, why);
     }
     if (st) return st;
-    sphere_forces(sim);
+    OSP_TRY(sphere_forces(sim));
     {
       TIMER_START(sim, OSP_T_REDUCE);
       osp_rigid_reduce_kick(s, half);

@@ -38,7 +38,7 @@ void bench_steps_defaults(bench_steps_config *c)
   c->threads = 0;
   c->repeats = 5;
   c->steps = 0;
-  c->relax = 100;
+  c->relax = 200;
   c->phi_points = 200000;
 }
 
@@ -97,7 +97,7 @@ static void k_scan(void *p)
 static void k_force(void *p)
 {
   step_ctx *c = p;
-  osp_contact_forces_cached(c->sim->sys, c->sim->nl);
+  keep_status(c, osp_contact_forces_cached(c->sim->sys, c->sim->nl));
 }
 
 static void k_force_ref(void *p)

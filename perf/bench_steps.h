@@ -43,7 +43,7 @@ typedef struct bench_steps_config {
   int threads;      //!< OpenMP threads (0: the current default)
   int repeats;      //!< samples per kernel (5)
   long steps;       //!< whole-step steps per sample (0: about 3e6 sphere-steps)
-  long relax;       //!< steps at the real stiffness before timing (100)
+  long relax;       //!< steps at the real stiffness before timing (200: the candidate skin narrows after 160)
   long phi_points;  //!< Sobol points per phi sample (200000)
 } bench_steps_config;
 

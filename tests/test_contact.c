@@ -150,7 +150,7 @@ static void test_candidates_exact(void **state)
         if (skins[a] == nl->skin) assert_int_equal(cand, (long)nl->npairs); /* every listed pair */
         assert_true(cand >= overlapping);
         for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN; /* every entry rewritten */
-        osp_contact_forces_cached(s, nl);
+        assert_int_equal(osp_contact_forces_cached(s, nl), OSP_OK);
         memcpy(f1, s->fx, n * sizeof(double));
         memcpy(f1 + n, s->fy, n * sizeof(double));
         memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
@@ -163,6 +163,9 @@ static void test_candidates_exact(void **state)
 #ifdef _OPENMP
   omp_set_num_threads(threads0);
 #endif
+  /* a rebuilt list: the old candidates are refused, not used */
+  assert_int_equal(osp_neigh_build(nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
+  assert_int_equal(osp_contact_forces_cached(s, nl), OSP_EINVAL);
   assert_int_equal(osp_contact_candidates(s, nl, -1.0), OSP_EINVAL);
   assert_int_equal(osp_contact_candidates(s, nl, 2.0 * nl->skin), OSP_EINVAL);
   free(f0);

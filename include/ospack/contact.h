@@ -17,8 +17,8 @@
 int osp_contact_candidates(osp_system *sys, osp_neigh *nl, double skin2);
 
 /** Fast pair forces over the current candidates (vectorised, threaded, the same result on any
- *  number of threads). */
-void osp_contact_forces_cached(osp_system *sys, const osp_neigh *nl);
+ *  number of threads).  OSP_EINVAL when the list was rebuilt since they were scanned. */
+int osp_contact_forces_cached(osp_system *sys, const osp_neigh *nl);
 
 /** The share of thread t of a team of `team` threads that runs this together (sim.c): the
  *  forces of the spheres [nl->xsplit[t], nl->xsplit[t+1]) (the thread plan's ranges begin at

@@ -198,7 +198,6 @@ static void run_team(team_run *r, int t, int team)
   if (osp_contact_packed && !sim->use_ref && nl->cap_pk >= s->nsph) rows = nl->pk;
 #endif
   const int lead = t == 0;
-  (void)lead;
   for (long k = 0; k < r->n; k++) {
     const double t_step = osp_wtime();
     {

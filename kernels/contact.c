@@ -86,7 +86,7 @@ static pair_ctx make_ctx(osp_system *s, const osp_neigh *nl)
 }
 
 /* Threads for a system of n spheres. */
-static int team_size(int n)
+int osp_contact_team_size(int n)
 {
 #ifdef _OPENMP
   if (n > OSP_PAR_MIN) return omp_get_max_threads();
@@ -427,7 +427,7 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
   if (nl->n != s->nsph)
     return OSP_ERROR(OSP_EINVAL, "the neighbour list holds %d spheres, the system %d: rebuild it first",
                      nl->n, s->nsph);
-  const int nt = team_size(s->nsph);
+  const int nt = osp_contact_team_size(s->nsph);
   if (plan_threads(nl, nt, s))
     return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
 #ifdef __AVX512F__

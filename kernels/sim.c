@@ -269,6 +269,16 @@ int osp_sim_run(osp_sim *sim, long n)
   osp_system *s = sim->sys;
   const double half = 0.5 * s->dt;
   long done = 0;
+  /* a plan made for another thread count (the caller changed it since the last scan):
+   * rebuild, so that the run uses the threads it was given */
+  if (!sim->use_ref && sim->nl->xnt != osp_contact_team_size(s->nsph)) {
+    int st = rebuild(sim);
+    if (!st) st = sphere_forces(sim);
+    if (st) return st;
+    TIMER_START(sim, OSP_T_REDUCE);
+    osp_rigid_reduce(s);
+    TIMER_STOP(sim, OSP_T_REDUCE);
+  }
   while (done < n) {
     const osp_neigh *nl = sim->nl;
     /* the team of the pair loop's current plan; one thread when it is stale or absent */

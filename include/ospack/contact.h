@@ -11,6 +11,10 @@
 #include "ospack/cells.h"
 #include "ospack/system.h"
 
+/** Threads the pair loop plans for a system of n spheres: the OpenMP team size above
+ *  OSP_PAR_MIN spheres, else 1. */
+int osp_contact_team_size(int n);
+
 /** Candidates of the fast pair loop: the listed pairs with |xi - xj| < ri + rj + skin2
  *  (0 <= skin2 <= the list's skin), split by thread.  Valid until a sphere moves skin2/2, the
  *  radii or masses change or the list is rebuilt; the caller keeps count (sim.c).  OSP_ENOMEM or OSP_EINVAL on failure. */

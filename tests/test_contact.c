@@ -235,6 +235,45 @@ static void test_candidates_trajectory(void **state)
   osp_sim_destroy(&sim);
 }
 
+/* A run after the thread count changed uses the new count (its plan is remade), with the same
+ * forces as a run that never changed. */
+static void test_thread_count_change(void **state)
+{
+  (void)state;
+#ifdef _OPENMP
+  const int threads0 = omp_get_max_threads(), saved = osp_par_min;
+  osp_par_min = 0;
+  omp_set_num_threads(2);
+  osp_sim *a = dense_trimers(150, 31), *b = dense_trimers(150, 31);
+  assert_int_equal(a->nl->xnt, 2);
+  omp_set_num_threads(1);
+  osp_sim *c = dense_trimers(150, 31);
+  assert_int_equal(osp_sim_run(a, 20), OSP_OK); /* planned for 2, run on 1 */
+  assert_int_equal(a->nl->xnt, 1);
+  assert_int_equal(osp_sim_run(c, 20), OSP_OK); /* 1 throughout */
+  omp_set_num_threads(2);
+  assert_int_equal(osp_sim_run(b, 20), OSP_OK); /* 2 throughout */
+  assert_int_equal(b->nl->xnt, 2);
+  /* the same physics: 1 and 2 threads agree to the bit; the rebuild at the change may reorder
+   * the spheres, so compare the bodies, which keep their order between Morton sorts */
+  assert_int_equal(memcmp(b->sys->X, c->sys->X, (size_t)b->sys->nbody * sizeof(double)), 0);
+  double dmax = 0.0;
+  for (int k = 0; k < a->sys->nbody; k++) {
+    int ka = -1;
+    for (int m = 0; m < a->sys->nbody; m++)
+      if (a->sys->id[m] == c->sys->id[k]) ka = m;
+    assert_true(ka >= 0);
+    dmax = fmax(dmax, fabs(a->sys->X[ka] - c->sys->X[k]));
+  }
+  assert_true(dmax < 1e-12);
+  osp_sim_destroy(&a);
+  osp_sim_destroy(&b);
+  osp_sim_destroy(&c);
+  omp_set_num_threads(threads0);
+  osp_par_min = saved;
+#endif
+}
+
 /* Forces per original (body id, sphere-in-body) after an arbitrary reordering. */
 static void forces_by_id(const osp_system *s, double *out)
 {
@@ -367,6 +406,7 @@ int main(void)
       cmocka_unit_test(test_memory_order),
       cmocka_unit_test(test_candidates_exact),
       cmocka_unit_test(test_candidates_trajectory),
+      cmocka_unit_test(test_thread_count_change),
       cmocka_unit_test(test_neighbour_list_brute_force),
       cmocka_unit_test(test_morton_key),
   };

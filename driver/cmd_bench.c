@@ -198,6 +198,10 @@ static int suite_run(const bench_opts *o, const bench_template *t, bench_table *
     bench_table_add(tab, &r);
     long cands = 0;
     for (int u = 0; u < sim->nl->xnt; u++) cands += sim->nl->cn[u] - sim->nl->cx[u];
+    printf("thread_shares:"); /* per thread: spheres, candidates (cross ones included) */
+    for (int u = 0; u < sim->nl->xnt; u++)
+      printf(" %d/%d", sim->nl->xsplit[u + 1] - sim->nl->xsplit[u], sim->nl->cn[u]);
+    printf("\n");
     printf("neighbour_builds: %ld\ncandidate_scans: %ld\nlisted_pairs_per_sphere: %.3f\n"
            "candidates_per_sphere: %.3f\ncontacts_per_sphere: %.3f\nkinetic_energy_j: %.6e\n",
            sim->nl->builds, sim->scans, (double)sim->nl->npairs / s->nsph, (double)cands / s->nsph,

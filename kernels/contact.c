@@ -27,9 +27,9 @@
  * forms do the same operations in the same order (no FMA contraction in this build), so they
  * agree bit for bit (tests/test_contact.c).
  *
- * Threads: thread t owns the spheres [s_t, s_t+1), chosen so that each holds about the same
- * number of listed pairs (and begins at a body boundary: sim.c gives the thread the bodies
- * too), and writes only their forces.  Its candidates are first its "cross"
+ * Threads: thread t owns the spheres [s_t, s_t+1), chosen so that each has about the same
+ * work (spheres and listed pairs weighted by their share of a step) and begins at a body
+ * boundary (sim.c gives the thread the bodies too), and writes only their forces.  Its candidates are first its "cross"
  * pairs, those of lower threads whose second member it owns (earlier in pair order than all
  * its own; recomputed by it, with only their -f applied), then its own pairs, of which it skips
  * the -f on second members above its range (the next thread's cross pairs).  Every sphere
@@ -51,6 +51,12 @@
 
 /* pairs per block: the block's gathered data stay in L1 between its passes */
 #define OSP_PAIR_BLOCK 256
+/* share of a step's work that goes with the spheres rather than the pairs, for the thread
+ * split (the body and sphere passes against the pair loop in `bench run` timers at 10,000
+ * trimers: ~0.6) */
+#ifndef OSP_SPLIT_SPHERE_SHARE
+#define OSP_SPLIT_SPHERE_SHARE 0.6
+#endif
 /* candidates ahead whose rows the AVX-512 loop prefetches */
 #ifndef OSP_PREFETCH
 #define OSP_PREFETCH 32
@@ -313,7 +319,7 @@ static int scan_block(const pair_ctx *restrict c, const int *restrict ib, const 
   return m;
 }
 
-/* Thread ranges (by pairs, each beginning at a body boundary, so that a thread owns whole
+/* Thread ranges (by work, each beginning at a body boundary, so that a thread owns whole
  * bodies), each thread's cross pairs and room for its candidates, for nt
  * threads; OSP_ENOMEM (without a message: the caller reports it) when they cannot be
  * allocated. */
@@ -349,12 +355,15 @@ static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
   int *split = nl->xsplit, *xs = nl->xstart;
   split[0] = 0;
   split[nt] = n;
-  for (int t = 1; t < nt; t++) { /* first sphere whose pairs start at or after P t / nt */
-    const long target = P * t / nt;
+  /* equal shares of the step's work, about OSP_SPLIT_SPHERE_SHARE of it per sphere (the body
+   * and sphere passes) and the rest per listed pair (the pair loop) */
+  const double ws = OSP_SPLIT_SPHERE_SHARE / (n > 0 ? n : 1), wp = (1.0 - OSP_SPLIT_SPHERE_SHARE) / (P > 0 ? P : 1);
+  for (int t = 1; t < nt; t++) { /* first sphere whose work before it reaches t / nt */
+    const double target = (double)t / nt;
     int lo = split[t - 1], hi = n;
     while (lo < hi) {
       int mid = lo + (hi - lo) / 2;
-      if (nl->start[mid] < target) lo = mid + 1;
+      if (ws * mid + wp * nl->start[mid] < target) lo = mid + 1;
       else hi = mid;
     }
     if (lo < n) lo = s->first[s->body[lo]]; /* back to the first sphere of its body */

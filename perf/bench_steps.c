@@ -363,7 +363,18 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
     bench_table_add(tab, &r);
   }
 
-  /* whole step */
+  /* whole step, on a fresh bed from the same template: the kernel rows above kicked and
+   * drifted this one without forces, so it no longer is the settled bed */
+  if (!ctx.status) {
+    osp_sim_destroy(&sim);
+    ctx.status = bench_bed_create(&sim, t, c->particles, NULL, c->relax, &bi);
+    ctx.sim = sim;
+    if (sim) s = sim->sys;
+  }
+  if (ctx.status) {
+    osp_sim_destroy(&sim);
+    return ctx.status;
+  }
   long steps = c->steps > 0 ? c->steps : (long)fmax(5.0, 3e6 / ns);
   ctx.steps = steps;
   memset(sim->timer, 0, sizeof sim->timer);

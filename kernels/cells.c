@@ -161,8 +161,6 @@ void osp_neigh_destroy(osp_neigh **nlp)
   osp_free(&nl->start);
   osp_free(&nl->list);
   osp_free(&nl->pi);
-  osp_free(&nl->tstart);
-  osp_free(&nl->tlist);
   osp_free(&nl->xsplit);
   osp_free(&nl->xstart);
   osp_free(&nl->xk);
@@ -277,11 +275,9 @@ static int neigh_reserve(osp_neigh *nl, int n, int nthreads)
 {
   if (n + 1 > nl->cap_n) {
     osp_free(&nl->start);
-    osp_free(&nl->tstart);
     nl->cap_n = n + 1;
     nl->start = osp_alloc((size_t)nl->cap_n, sizeof(int));
-    nl->tstart = osp_alloc((size_t)nl->cap_n, sizeof(int));
-    if (!nl->start || !nl->tstart) {
+    if (!nl->start) {
       nl->cap_n = 0;
       return OSP_ERROR(OSP_ENOMEM, "out of memory for the neighbour list of %d spheres", n);
     }
@@ -396,12 +392,10 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
         if (total > nl->cap) {
           osp_free(&nl->list);
           osp_free(&nl->pi);
-          osp_free(&nl->tlist);
           nl->cap = total + total / 8 + 64;
           nl->list = osp_alloc(nl->cap, sizeof(int));
           nl->pi = osp_alloc(nl->cap, sizeof(int));
-          nl->tlist = osp_alloc(nl->cap, sizeof(int));
-          if (!nl->list || !nl->pi || !nl->tlist) {
+          if (!nl->list || !nl->pi) {
             nl->cap = 0;
             fail = 3;
           }
@@ -418,15 +412,6 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
   if (fail == 1) return OSP_ERROR(OSP_ENOMEM, "out of memory for the neighbour search buffers");
   if (fail == 2) return OSP_ERROR(OSP_ERANGE, "neighbour list overflows 2^31 entries");
   if (fail == 3) return OSP_ERROR(OSP_ENOMEM, "out of memory for %zu neighbour pairs", total);
-  /* transposed index: counting sort of the pairs by second member (stable) */
-  const int *restrict list = nl->list;
-  int *restrict ts = nl->tstart, *restrict tl = nl->tlist;
-  for (int i = 0; i <= n; i++) ts[i] = 0;
-  for (size_t k = 0; k < total; k++) ts[list[k] + 1]++;
-  for (int i = 0; i < n; i++) ts[i + 1] += ts[i];
-  for (size_t k = 0; k < total; k++) tl[ts[list[k]]++] = (int)k;
-  for (int i = n; i > 0; i--) ts[i] = ts[i - 1];
-  ts[0] = 0;
   nl->npairs = total;
   nl->n = n;
   nl->builds++;
@@ -435,7 +420,7 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
 
 size_t osp_neigh_bytes(const osp_neigh *nl)
 {
-  size_t b = 2 * (size_t)nl->cap_n * sizeof(int) + nl->cap * 3 * sizeof(int) + nl->xcap * sizeof(int) +
+  size_t b = (size_t)nl->cap_n * sizeof(int) + nl->cap * 2 * sizeof(int) + nl->xcap * sizeof(int) +
              (size_t)nl->cap_g * (4 * sizeof(double) + 2 * sizeof(int));
   for (int t = 0; t < nl->nbuf; t++) b += nl->bufcap[t] * sizeof(int);
   for (int t = 0; t < nl->xcap_t; t++) b += nl->ccap[t] * 2 * sizeof(int);

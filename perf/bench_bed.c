@@ -240,8 +240,8 @@ double bench_bytes_per_sphere(const osp_sim *sim, double *system, double *neigh,
   const osp_system *s = sim->sys;
   double n = s->nsph > 0 ? s->nsph : 1;
   double bs = osp_system_bytes_per_sphere(s);
-  /* half list: start + tstart per sphere; list, pi, tlist (ints) per allocated pair; the
-   * build's cell-ordered copies and per-thread buffers; the pair loop's cross pairs */
+  /* half list: start per sphere; list, pi (ints) per allocated pair; the build's cell-ordered
+   * copies and per-thread buffers; the pair loop's cross pairs, candidates and packed rows */
   double bn = (double)osp_neigh_bytes(sim->nl) / n;
   double bc = (2.0 * sim->cells->cap_sph * sizeof(int) + (double)sim->cells->cap_cell * sizeof(int)) / n;
   if (system) *system = bs;

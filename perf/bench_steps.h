@@ -12,15 +12,13 @@
  * loops against the triad bandwidth (from the bytes each one moves, counted from the kernel
  * source), the pair and floor loops against the sqrt/division throughput and the FMA peak.
  *
- * Work counted from osp_contact_forces (kernels/contact.c: a flat loop over the half list in
- * three passes; c = fraction of the listed pairs that overlap, measured on the bed):
- *   pass A, every listed pair:   15 add/sub/mul, 2 rint; 100 B (2 indices, x y z r of i and j,
- *                                3 zeroed force slots, 1 compacted index)
- *   pass B, overlapping pairs:   40 add/sub/mul, 4 sqrt, 3 divisions, 2 rint; 164 B (3
- *                                indices, x y z r vx vy vz invm of i and j, 3 stores)
- *   pass C, every listed pair:   6 add/sub; 52 B (both members read the 3 force slots, the
- *                                transposed index)
- * so per listed pair 21 + 40 c flops, 4 c sqrt, 3 c divisions and 152 + 164 c bytes (most of
+ * Work counted from the fast pair loop (kernels/contact.c, per candidate pair; the candidates
+ * are ~1.9 per sphere in the settled bed, against ~4 listed pairs):
+ *   pass B: 40 add/sub/mul, 4 sqrt, 3 divisions (2 and 1 with one radius and mass), 2 rint;
+ *           2 indices and 16 doubles (the packed rows of i and j, or 16 gathers)
+ *   pass S: 6 add/sub, 3 read-modify-writes of the second member's force, the first member's
+ *           kept in registers
+ * so per candidate 46 flops, 4 sqrt, 3 divisions and ~232 bytes (most of
  * them cache hits in Morton order).  Floor loop (osp_contact_walls, periodic box): 3 sqrt +
  * 1 division per sphere, 48 bytes.  Update these constants with the kernel. */
 #ifndef OSPACK_PERF_BENCH_STEPS_H

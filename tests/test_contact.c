@@ -356,12 +356,9 @@ static void check_list_brute_force(osp_sim *sim)
   listed = nl->start[s->nsph];
   assert_int_equal(listed, wanted);
   assert_int_equal((long)nl->npairs, listed);
-  /* the pair and transposed indices agree with the list */
-  for (int i = 0; i < s->nsph; i++) {
+  /* the pair index agrees with the list */
+  for (int i = 0; i < s->nsph; i++)
     for (int k = nl->start[i]; k < nl->start[i + 1]; k++) assert_int_equal(nl->pi[k], i);
-    for (int p = nl->tstart[i]; p < nl->tstart[i + 1]; p++) assert_int_equal(nl->list[nl->tlist[p]], i);
-  }
-  assert_int_equal(nl->tstart[s->nsph], listed);
   assert_true(listed > 0);
 }
 

@@ -34,19 +34,15 @@ void osp_cells_coords(const osp_cells *c, double x, double y, double z, int *ix,
 /** Half neighbour list: every pair (i, j), i < j, of spheres of different bodies with
  *  |xi - xj| < ri + rj + skin (minimum image), once.  Stored by first member (CSR: the pairs
  *  of sphere i are [start[i], start[i+1]), second members in list[]), with the first member
- *  of each pair in pi[] (so the force loop can run flat over all pairs) and the transposed
- *  index (tstart/tlist: the pairs in which a sphere is the second member) for the
- *  deterministic per-sphere reduction of the pair forces. */
+ *  of each pair in pi[] (so the candidate scan can run flat over all pairs). */
 typedef struct osp_neigh {
   int n;              //!< spheres listed
   int *start;         //!< [n + 1] pair offsets by first member
   int *list;          //!< [npairs] second member of each pair
   int *pi;            //!< [npairs] first member of each pair
-  int *tstart;        //!< [n + 1] offsets into tlist by second member
-  int *tlist;         //!< [npairs] pair indices grouped by second member
   size_t npairs;      //!< pairs listed
   size_t cap;         //!< allocated pairs
-  int cap_n;          //!< allocated entries of start/tstart
+  int cap_n;          //!< allocated entries of start
   double skin;        //!< skin [m]
   long builds;        //!< number of builds so far
   /* scratch of the build */
@@ -82,7 +78,7 @@ void osp_neigh_destroy(osp_neigh **nl);
 /** Bin the spheres and build the list in one pass: the spheres' data are copied in cell order,
  *  so that the candidates of each row of the 27-cell stencil are one contiguous range; every
  *  thread scans a contiguous range of spheres into its own buffer (branch-free compaction),
- *  then the buffers are concatenated and the pair and transposed indices filled.  The list
+ *  then the buffers are concatenated and the pair index filled.  The list
  *  does not depend on the number of threads. */
 int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *y,
                     const double *z, const double *r, const int *body, int n);

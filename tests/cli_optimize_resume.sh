@@ -12,7 +12,11 @@ fail() {
   echo "FAIL: $*"
   exit 1
 }
-GENS=16
+# each kill lets one to two generations pass (one written, then a random delay of up to one
+# more): with 16 generations the tenth kill came at generation 9-13 in eight runs, and one run
+# in about fifteen failed (its message lost; "completed before the tenth kill" is the likely
+# one); 24 leave room
+GENS=24
 RUN="--spheres 2 --population 4 --generations $GENS --seed 11 --particles 60 --box-d 2.5
      --stiffness 3e-3 --t-max 0.2 --dt-frac 20 --phi-points 20000 --replicas-incumbent 2 --threads 2 -q"
 now() { date +%s.%N; }

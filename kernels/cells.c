@@ -154,17 +154,8 @@ static void free_cell_copies(osp_neigh *nl)
   osp_free(&nl->gid);
 }
 
-void osp_neigh_destroy(osp_neigh **nlp)
+void osp_neigh_free_plan(osp_neigh *nl)
 {
-  osp_neigh *nl = *nlp;
-  if (!nl) return;
-  osp_free(&nl->start);
-  osp_free(&nl->list);
-  osp_free(&nl->pi);
-  osp_free(&nl->xsplit);
-  osp_free(&nl->xstart);
-  osp_free(&nl->xk);
-  osp_free(&nl->pk);
   for (int t = 0; t < nl->xcap_t; t++) {
     osp_free(&nl->ci[t]);
     osp_free(&nl->cj[t]);
@@ -174,6 +165,25 @@ void osp_neigh_destroy(osp_neigh **nlp)
   free(nl->ccap);
   free(nl->cn);
   free(nl->cx);
+  nl->ci = nl->cj = NULL;
+  nl->ccap = NULL;
+  nl->cn = nl->cx = NULL;
+  osp_free(&nl->xsplit);
+  osp_free(&nl->xstart);
+  nl->xcap_t = 0;
+  nl->xnt = 0;
+}
+
+void osp_neigh_destroy(osp_neigh **nlp)
+{
+  osp_neigh *nl = *nlp;
+  if (!nl) return;
+  osp_free(&nl->start);
+  osp_free(&nl->list);
+  osp_free(&nl->pi);
+  osp_neigh_free_plan(nl);
+  osp_free(&nl->xk);
+  osp_free(&nl->pk);
   free_cell_copies(nl);
   for (int t = 0; t < nl->nbuf; t++) free(nl->buf[t]);
   free(nl->buf);

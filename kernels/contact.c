@@ -330,17 +330,7 @@ static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
   const int n = nl->n;
   const long P = (long)nl->npairs;
   if (nl->xcap_t < nt) {
-    for (int t = 0; t < nl->xcap_t; t++) {
-      osp_free(&nl->ci[t]);
-      osp_free(&nl->cj[t]);
-    }
-    free(nl->ci);
-    free(nl->cj);
-    free(nl->ccap);
-    free(nl->cn);
-    free(nl->cx);
-    osp_free(&nl->xsplit);
-    osp_free(&nl->xstart);
+    osp_neigh_free_plan(nl);
     nl->ci = calloc((size_t)nt, sizeof *nl->ci);
     nl->cj = calloc((size_t)nt, sizeof *nl->cj);
     nl->ccap = calloc((size_t)nt, sizeof *nl->ccap);

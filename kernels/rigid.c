@@ -270,43 +270,11 @@ void osp_system_update_spheres(osp_system *s)
   OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, lo, hi, NULL));
 }
 
-static inline void reduce_body(osp_system *s, int b)
+/* Body force and torque (+ gravity) of bodies [b0, b1), then, when `kick`, the half kick by h
+ * (kick_body's operations in its order), on restrict locals (through s-> every store could
+ * alias every array) with the force and torque kept in registers. */
+static void reduce_range(osp_system *s, double h, int b0, int b1, int kick)
 {
-  double fx = 0, fy = 0, fz = 0, tx = 0, ty = 0, tz = 0;
-  const double X = s->X[b], Y = s->Y[b], Z = s->Z[b];
-  const int i0 = s->first[b], i1 = i0 + s->count[b];
-  for (int i = i0; i < i1; i++) {
-    double dx = s->x[i] - X, dy = s->y[i] - Y, dz = s->z[i] - Z;
-    double ax = s->fx[i], ay = s->fy[i], az = s->fz[i];
-    fx += ax;
-    fy += ay;
-    fz += az;
-    tx += dy * az - dz * ay;
-    ty += dz * ax - dx * az;
-    tz += dx * ay - dy * ax;
-  }
-  s->FX[b] = fx;
-  s->FY[b] = fy;
-  s->FZ[b] = fz - s->mass[b] * s->par.g;
-  s->TX[b] = tx;
-  s->TY[b] = ty;
-  s->TZ[b] = tz;
-}
-
-static void reduce_range(osp_system *s, int b0, int b1)
-{
-  for (int b = b0; b < b1; b++) reduce_body(s, b);
-}
-
-void osp_rigid_reduce(osp_system *s)
-{
-  OVER_RANGES(s, s->nbody, reduce_range(s, lo, hi));
-}
-
-void osp_rigid_reduce_kick_range(osp_system *s, double h, int b0, int b1)
-{
-  /* reduce_body then kick_body, on restrict locals (through s-> every store could alias every
-   * array) with the force and torque kept in registers: the same operations in the same order */
   const double *restrict x = s->x, *restrict y = s->y, *restrict z = s->z;
   const double *restrict fxs = s->fx, *restrict fys = s->fy, *restrict fzs = s->fz;
   const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z, *restrict mass = s->mass;
@@ -338,6 +306,7 @@ void osp_rigid_reduce_kick_range(osp_system *s, double h, int b0, int b1)
     TX[b] = tx;
     TY[b] = ty;
     TZ[b] = tz;
+    if (!kick) continue;
     const double im = h / mass[b];
     VX[b] += im * fx;
     VY[b] += im * fy;
@@ -348,6 +317,16 @@ void osp_rigid_reduce_kick_range(osp_system *s, double h, int b0, int b1)
     L2[b] += h * (A[1] * tx + A[4] * ty + A[7] * tz);
     L3[b] += h * (A[2] * tx + A[5] * ty + A[8] * tz);
   }
+}
+
+void osp_rigid_reduce(osp_system *s)
+{
+  OVER_RANGES(s, s->nbody, reduce_range(s, 0.0, lo, hi, 0));
+}
+
+void osp_rigid_reduce_kick_range(osp_system *s, double h, int b0, int b1)
+{
+  reduce_range(s, h, b0, b1, 1);
 }
 
 void osp_rigid_reduce_kick(osp_system *s, double h)

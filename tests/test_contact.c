@@ -173,8 +173,16 @@ static void test_candidates_exact(void **state)
   osp_sim_destroy(&sim);
 }
 
-/* Along a trajectory with rescans and rebuilds, every overlapping pair (brute force) is a
- * candidate at every step, also after a foreign scan of the simulation's list. */
+/* Are spheres i and j (minimum image) closer than ri + rj + extra? */
+static int within(const osp_system *s, int i, int j, double extra)
+{
+  double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+  dx -= s->lx * rint(dx / s->lx);
+  dy -= s->ly * rint(dy / s->ly);
+  double rc = s->r[i] + s->r[j] + extra;
+  return dx * dx + dy * dy + dz * dz < rc * rc;
+}
+
 /* Every overlapping pair (brute force) is a candidate now. */
 static void check_candidates(const osp_sim *sim, int step)
 {
@@ -182,23 +190,10 @@ static void check_candidates(const osp_sim *sim, int step)
   const osp_neigh *nl = sim->nl;
   long brute = 0, cand = 0;
   for (int i = 0; i < s->nsph; i++)
-    for (int j = i + 1; j < s->nsph; j++) {
-      if (s->body[i] == s->body[j]) continue;
-      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
-      dx -= s->lx * rint(dx / s->lx);
-      dy -= s->ly * rint(dy / s->ly);
-      double rc = s->r[i] + s->r[j];
-      brute += dx * dx + dy * dy + dz * dz < rc * rc;
-    }
+    for (int j = i + 1; j < s->nsph; j++)
+      if (s->body[i] != s->body[j]) brute += within(s, i, j, 0.0);
   for (int t = 0; t < nl->xnt; t++)
-    for (int q = nl->cx[t]; q < nl->cn[t]; q++) {
-      int i = nl->ci[t][q], j = nl->cj[t][q];
-      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
-      dx -= s->lx * rint(dx / s->lx);
-      dy -= s->ly * rint(dy / s->ly);
-      double rc = s->r[i] + s->r[j];
-      cand += dx * dx + dy * dy + dz * dz < rc * rc;
-    }
+    for (int q = nl->cx[t]; q < nl->cn[t]; q++) cand += within(s, nl->ci[t][q], nl->cj[t][q], 0.0);
   if (cand != brute) fail_msg("step %d: %ld overlapping pairs, %ld of them candidates", step, brute, cand);
 }
 
@@ -344,11 +339,7 @@ static void check_list_brute_force(osp_sim *sim)
   for (int i = 0; i < s->nsph; i++)
     for (int j = i + 1; j < s->nsph; j++) {
       if (s->body[i] == s->body[j]) continue;
-      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
-      dx -= s->lx * rint(dx / s->lx);
-      dy -= s->ly * rint(dy / s->ly);
-      double rc = s->r[i] + s->r[j] + nl->skin;
-      int near = dx * dx + dy * dy + dz * dz < rc * rc, found = 0;
+      int near = within(s, i, j, nl->skin), found = 0;
       for (int k = nl->start[i]; k < nl->start[i + 1]; k++) found |= nl->list[k] == j;
       if (near != found) fail_msg("pair %d-%d: within range %d, listed %d", i, j, near, found);
       wanted += near;

@@ -83,6 +83,10 @@ void osp_neigh_destroy(osp_neigh **nl);
 int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *y,
                     const double *z, const double *r, const int *body, int n);
 
+/** Free the pair loop's per-thread plan (xsplit, xstart, the candidate lists; contact.c
+ *  allocates them) and mark it absent. */
+void osp_neigh_free_plan(osp_neigh *nl);
+
 /** Bytes held by the list and its build scratch. */
 size_t osp_neigh_bytes(const osp_neigh *nl);
 

@@ -45,9 +45,7 @@
 
 #include <math.h>
 #include <stdlib.h>
-#ifdef __AVX512F__
-#include <immintrin.h>
-#endif
+#include "simd8.h"
 
 /* pairs per block: the block's gathered data stay in L1 between its passes */
 #define OSP_PAIR_BLOCK 256
@@ -102,28 +100,6 @@ int osp_contact_team_size(int n)
 }
 
 #ifdef __AVX512F__
-/* Rows r[0..7] (8 doubles each) to columns c[0..7]: c[k] holds element k of every row. */
-static inline void transpose8(const __m512d r[8], __m512d c[8])
-{
-  __m512d t[8], u[8];
-  for (int k = 0; k < 4; k++) {
-    t[2 * k] = _mm512_unpacklo_pd(r[2 * k], r[2 * k + 1]);     /* elements 0 2 4 6 of a row pair */
-    t[2 * k + 1] = _mm512_unpackhi_pd(r[2 * k], r[2 * k + 1]); /* elements 1 3 5 7 */
-  }
-  for (int k = 0; k < 2; k++) { /* k = 0: even elements, 1: odd */
-    u[4 * k] = _mm512_shuffle_f64x2(t[k], t[2 + k], 0x88);     /* elements 0, 4 (or 1, 5) of rows 0-3 */
-    u[4 * k + 1] = _mm512_shuffle_f64x2(t[k], t[2 + k], 0xdd); /* elements 2, 6 (or 3, 7) */
-    u[4 * k + 2] = _mm512_shuffle_f64x2(t[4 + k], t[6 + k], 0x88); /* the same of rows 4-7 */
-    u[4 * k + 3] = _mm512_shuffle_f64x2(t[4 + k], t[6 + k], 0xdd);
-  }
-  for (int k = 0; k < 2; k++) {
-    c[k] = _mm512_shuffle_f64x2(u[4 * k], u[4 * k + 2], 0x88);
-    c[4 + k] = _mm512_shuffle_f64x2(u[4 * k], u[4 * k + 2], 0xdd);
-    c[2 + k] = _mm512_shuffle_f64x2(u[4 * k + 1], u[4 * k + 3], 0x88);
-    c[6 + k] = _mm512_shuffle_f64x2(u[4 * k + 1], u[4 * k + 3], 0xdd);
-  }
-}
-
 /* Pass B on 8 pairs from the packed rows: the same operations, in the same order, as the
  * `omp simd` loop (no FMA contraction), so the two paths agree bit for bit. */
 static inline void force8(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,

@@ -20,6 +20,7 @@
 #include "ospack/real.h"
 #include "ospack/rigid.h"
 
+#include "simd8.h"
 #include "team.h"
 
 #include <math.h>
@@ -172,16 +173,16 @@ static void rotate_range(osp_system *s, double dt, int b0, int b1)
         rotate_one(&q0[b], &q1[b], &q2[b], &q3[b], &L1[b], &L2[b], &L3[b], iI1[b], iI2[b], iI3[b], dt, 0);
 }
 
-void osp_rigid_kick(osp_system *s, double h)
-{
-  OVER_RANGES(s, s->nbody, kick_range(s, h, lo, hi));
-}
-
 static void drift_range(osp_system *s, double dt, int b0, int b1)
 {
 #pragma omp simd
   for (int b = b0; b < b1; b++) translate_body(s, b, dt);
   rotate_range(s, dt, b0, b1);
+}
+
+void osp_rigid_kick(osp_system *s, double h)
+{
+  OVER_RANGES(s, s->nbody, kick_range(s, h, lo, hi));
 }
 
 void osp_rigid_drift(osp_system *s, double dt)
@@ -191,12 +192,8 @@ void osp_rigid_drift(osp_system *s, double dt)
 
 void osp_rigid_kick_drift_range(osp_system *s, double h, double dt, int b0, int b1)
 {
-#pragma omp simd
-  for (int b = b0; b < b1; b++) {
-    kick_body(s, b, h);
-    translate_body(s, b, dt);
-  }
-  rotate_range(s, dt, b0, b1);
+  kick_range(s, h, b0, b1);
+  drift_range(s, dt, b0, b1);
 }
 
 void osp_rigid_kick_drift(osp_system *s, double h, double dt)
@@ -204,8 +201,113 @@ void osp_rigid_kick_drift(osp_system *s, double h, double dt)
   OVER_RANGES(s, s->nbody, osp_rigid_kick_drift_range(s, h, dt, lo, hi));
 }
 
+int osp_rigid_simd = 1;
+
+#ifdef __AVX512F__
+/* The sphere update on 8 consecutive spheres at a time.  The bodies of 8 consecutive spheres
+ * are at most 8 consecutive bodies (each owns at least one sphere), so each body field is one
+ * load of 8 bodies and one permute by (body[i] - body of the first sphere) instead of a
+ * gather; the outputs go to the arrays as they are and, transposed in registers, to the rows.
+ * Each lane does the scalar loop's operations in its order (no FMA), so the two agree bit for
+ * bit; the last block is masked. */
+static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restrict rows)
+{
+  if (b0 >= b1) return 0.0;
+  const double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
+  const double *restrict L1 = s->Lb1, *restrict L2 = s->Lb2, *restrict L3 = s->Lb3;
+  const double *restrict iI1 = s->iI1, *restrict iI2 = s->iI2, *restrict iI3 = s->iI3;
+  const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z;
+  const double *restrict VX = s->VX, *restrict VY = s->VY, *restrict VZ = s->VZ;
+  const double *restrict ox = s->ox, *restrict oy = s->oy, *restrict oz = s->oz;
+  const double *restrict x0 = s->x0, *restrict y0 = s->y0, *restrict z0 = s->z0;
+  const double *restrict r = s->r, *restrict invm = s->invm;
+  const int *restrict body = s->body;
+  double *restrict x = s->x, *restrict y = s->y, *restrict z = s->z;
+  double *restrict vx = s->vx, *restrict vy = s->vy, *restrict vz = s->vz;
+  const __m512d lx = _mm512_set1_pd(s->periodic ? s->lx : 0.0), ly = _mm512_set1_pd(s->periodic ? s->ly : 0.0);
+  const __m512d ilx = _mm512_set1_pd(s->periodic ? 1.0 / s->lx : 0.0);
+  const __m512d ily = _mm512_set1_pd(s->periodic ? 1.0 / s->ly : 0.0);
+  const __m512d two = _mm512_set1_pd(2.0), zero = _mm512_setzero_pd();
+  __m512d m = zero, probe = zero;
+  const int i0 = s->first[b0], iend = s->first[b1 - 1] + s->count[b1 - 1];
+  for (int i = i0; i < iend; i += 8) {
+    const int n = iend - i < 8 ? iend - i : 8;
+    const __mmask8 sm = (__mmask8)((1u << n) - 1u);
+    const int bb = body[i], nb = b1 - bb < 8 ? b1 - bb : 8;
+    const __mmask8 bm = (__mmask8)((1u << nb) - 1u);
+    const __m512i bi = _mm512_maskz_loadu_epi32((__mmask16)sm, body + i);
+    const __m512i idx = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(_mm512_sub_epi32(bi, _mm512_set1_epi32(bb))));
+#define BODY8(a) _mm512_maskz_loadu_pd(bm, (a) + bb)
+#define SPREAD(v) _mm512_permutexvar_pd(idx, (v))
+#define SPH8(a) _mm512_maskz_loadu_pd(sm, (a) + i)
+    const __m512d a0 = SPREAD(BODY8(q0)), a1 = SPREAD(BODY8(q1)), a2 = SPREAD(BODY8(q2)), a3 = SPREAD(BODY8(q3));
+    const __m512d wb1 = SPREAD(_mm512_mul_pd(BODY8(L1), BODY8(iI1)));
+    const __m512d wb2 = SPREAD(_mm512_mul_pd(BODY8(L2), BODY8(iI2)));
+    const __m512d wb3 = SPREAD(_mm512_mul_pd(BODY8(L3), BODY8(iI3)));
+    const __m512d X = SPREAD(BODY8(PX)), Y = SPREAD(BODY8(PY)), Z = SPREAD(BODY8(PZ));
+    const __m512d U = SPREAD(BODY8(VX)), V = SPREAD(BODY8(VY)), W = SPREAD(BODY8(VZ));
+    /* osp_quat_to_matrix */
+    const __m512d p00 = _mm512_mul_pd(a0, a0), p11 = _mm512_mul_pd(a1, a1);
+    const __m512d p22 = _mm512_mul_pd(a2, a2), p33 = _mm512_mul_pd(a3, a3);
+    const __m512d p12 = _mm512_mul_pd(a1, a2), p03 = _mm512_mul_pd(a0, a3), p13 = _mm512_mul_pd(a1, a3);
+    const __m512d p02 = _mm512_mul_pd(a0, a2), p23 = _mm512_mul_pd(a2, a3), p01 = _mm512_mul_pd(a0, a1);
+    const __m512d A0 = _mm512_sub_pd(_mm512_sub_pd(_mm512_add_pd(p00, p11), p22), p33);
+    const __m512d A1 = _mm512_mul_pd(two, _mm512_sub_pd(p12, p03));
+    const __m512d A2 = _mm512_mul_pd(two, _mm512_add_pd(p13, p02));
+    const __m512d A3 = _mm512_mul_pd(two, _mm512_add_pd(p12, p03));
+    const __m512d A4 = _mm512_sub_pd(_mm512_add_pd(_mm512_sub_pd(p00, p11), p22), p33);
+    const __m512d A5 = _mm512_mul_pd(two, _mm512_sub_pd(p23, p01));
+    const __m512d A6 = _mm512_mul_pd(two, _mm512_sub_pd(p13, p02));
+    const __m512d A7 = _mm512_mul_pd(two, _mm512_add_pd(p23, p01));
+    const __m512d A8 = _mm512_add_pd(_mm512_sub_pd(_mm512_sub_pd(p00, p11), p22), p33);
+#define DOT3(a, b, c, u, v, w) \
+  _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(a, u), _mm512_mul_pd(b, v)), _mm512_mul_pd(c, w))
+    const __m512d wx = DOT3(A0, A1, A2, wb1, wb2, wb3);
+    const __m512d wy = DOT3(A3, A4, A5, wb1, wb2, wb3);
+    const __m512d wz = DOT3(A6, A7, A8, wb1, wb2, wb3);
+    const __m512d ox_ = SPH8(ox), oy_ = SPH8(oy), oz_ = SPH8(oz);
+    const __m512d dx = DOT3(A0, A1, A2, ox_, oy_, oz_);
+    const __m512d dy = DOT3(A3, A4, A5, ox_, oy_, oz_);
+    const __m512d dz = DOT3(A6, A7, A8, ox_, oy_, oz_);
+#undef DOT3
+    const __m512d xi = _mm512_add_pd(X, dx), yi = _mm512_add_pd(Y, dy), zi = _mm512_add_pd(Z, dz);
+    const __m512d ui = _mm512_sub_pd(_mm512_add_pd(U, _mm512_mul_pd(wy, dz)), _mm512_mul_pd(wz, dy));
+    const __m512d vi = _mm512_sub_pd(_mm512_add_pd(V, _mm512_mul_pd(wz, dx)), _mm512_mul_pd(wx, dz));
+    const __m512d wi = _mm512_sub_pd(_mm512_add_pd(W, _mm512_mul_pd(wx, dy)), _mm512_mul_pd(wy, dx));
+    __m512d ex = _mm512_sub_pd(xi, SPH8(x0)), ey = _mm512_sub_pd(yi, SPH8(y0));
+    const __m512d ez = _mm512_sub_pd(zi, SPH8(z0));
+    const int near = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC; /* rint in the default mode */
+    ex = _mm512_sub_pd(ex, _mm512_mul_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), near)));
+    ey = _mm512_sub_pd(ey, _mm512_mul_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), near)));
+    const __m512d e2 = _mm512_maskz_mov_pd(
+        sm, _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)), _mm512_mul_pd(ez, ez)));
+    m = _mm512_max_pd(e2, m); /* e2 > m ? e2 : m, as the scalar loop */
+    probe = _mm512_add_pd(probe, _mm512_mul_pd(zero, e2));
+    _mm512_mask_storeu_pd(x + i, sm, xi);
+    _mm512_mask_storeu_pd(y + i, sm, yi);
+    _mm512_mask_storeu_pd(z + i, sm, zi);
+    _mm512_mask_storeu_pd(vx + i, sm, ui);
+    _mm512_mask_storeu_pd(vy + i, sm, vi);
+    _mm512_mask_storeu_pd(vz + i, sm, wi);
+    if (rows) {
+      const __m512d c[8] = {xi, yi, zi, SPH8(r), ui, vi, wi, SPH8(invm)};
+      __m512d rw[8];
+      transpose8(c, rw);
+      for (int k = 0; k < n; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
+    }
+#undef BODY8
+#undef SPREAD
+#undef SPH8
+  }
+  return _mm512_reduce_max_pd(m) + _mm512_reduce_add_pd(probe);
+}
+#endif
+
 double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *restrict rows)
 {
+#ifdef __AVX512F__
+  if (osp_rigid_simd) return update_spheres_avx512(s, b0, b1, rows);
+#endif
   /* restrict locals: through s-> every store to x[i] could alias every array, and GCC then
    * reloads them all for each sphere */
   const double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;

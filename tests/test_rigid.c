@@ -2,11 +2,14 @@
  *  angular momentum and keeps its quaternion normalised; free fall follows the parabola. */
 #include "testutil.h"
 
+#include "ospack/alloc.h"
 #include "ospack/error.h"
 #include "ospack/rigid.h"
 #include "ospack/shape.h"
 #include "ospack/sim.h"
 #include "ospack/system.h"
+
+#include <string.h>
 
 /* An asymmetric body: three unequal spheres in a bent chain (I1 < I2 < I3 all distinct). */
 static osp_shape asymmetric(void)
@@ -93,11 +96,116 @@ static void test_free_fall(void **state)
   osp_sim_destroy(&sim);
 }
 
+static double lcg(unsigned long long *st)
+{
+  *st = *st * 6364136223846793005ULL + 1442695040888963407ULL;
+  return (double)(*st >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* The sphere update's two paths (8 lanes of AVX-512 where built, the scalar loop) give the
+ * same positions, velocities, rows and largest displacement, bit for bit, on body ranges that
+ * do not fill the last block of 8, for 1-, 3- and 5-sphere bodies at the periodic edges, and
+ * both report a non-finite position as NaN. */
+static void test_sphere_update_paths(void **state)
+{
+  (void)state;
+  const int nsp[3] = {1, 3, 5};
+  for (int t = 0; t < 3; t++) {
+    osp_shape sh = asymmetric();
+    if (nsp[t] != 3) {
+      double c[5][3], r[5];
+      for (int k = 0; k < nsp[t]; k++) {
+        c[k][0] = 1.1e-3 * k;
+        c[k][1] = 0.4e-3 * (k % 2);
+        c[k][2] = 0.2e-3 * k * k;
+        r[k] = 1e-3 * (1.0 + 0.1 * k);
+      }
+      assert_int_equal(osp_shape_from_spheres(&sh, "chain", nsp[t], (const double(*)[3])c, r), OSP_OK);
+    }
+    osp_params par;
+    osp_params_defaults(&par);
+    const int nb = 37;
+    const double L = 0.02;
+    osp_system *s;
+    assert_int_equal(osp_system_create(&s, &sh, nb, L, L, &par), OSP_OK);
+    unsigned long long st = 12345 + (unsigned long long)t;
+    for (int b = 0; b < nb; b++) {
+      /* every fourth body at an edge of the box, so that spheres cross it */
+      s->X[b] = b % 4 ? L * lcg(&st) : L * (1e-4 * lcg(&st));
+      s->Y[b] = b % 4 ? L * lcg(&st) : L * (1 - 1e-4 * lcg(&st));
+      s->Z[b] = 0.01 + 0.01 * lcg(&st);
+      s->VX[b] = lcg(&st) - 0.5;
+      s->VY[b] = lcg(&st) - 0.5;
+      s->VZ[b] = lcg(&st) - 0.5;
+      double q[4], nq = 0;
+      for (int k = 0; k < 4; k++) {
+        q[k] = lcg(&st) - 0.5;
+        nq += q[k] * q[k];
+      }
+      s->q0[b] = q[0] / sqrt(nq);
+      s->q1[b] = q[1] / sqrt(nq);
+      s->q2[b] = q[2] / sqrt(nq);
+      s->q3[b] = q[3] / sqrt(nq);
+      s->Lb1[b] = s->I1[b] * 50 * (lcg(&st) - 0.5);
+      s->Lb2[b] = s->I2[b] * 50 * (lcg(&st) - 0.5);
+      s->Lb3[b] = s->I3[b] * 50 * (lcg(&st) - 0.5);
+    }
+    for (int i = 0; i < s->nsph; i++) { /* references a little away, some across the box */
+      s->x0[i] = s->X[s->body[i]] + 1e-4 * (lcg(&st) - 0.5) + (i % 5 == 0 ? L : 0.0);
+      s->y0[i] = s->Y[s->body[i]] - 1e-4 * lcg(&st) - (i % 7 == 0 ? L : 0.0);
+      s->z0[i] = s->Z[s->body[i]] + 1e-4 * lcg(&st);
+    }
+    const int n = s->nsph;
+    double *rows[2] = {osp_alloc(8 * (size_t)n, sizeof(double)), osp_alloc(8 * (size_t)n, sizeof(double))};
+    double *out[2][6];
+    for (int p = 0; p < 2; p++)
+      for (int k = 0; k < 6; k++) out[p][k] = osp_alloc((size_t)n, sizeof(double));
+    const int ranges[4][2] = {{0, nb}, {3, 20}, {5, 6}, {30, nb}};
+    for (int g = 0; g < 4; g++) {
+      const int b0 = ranges[g][0], b1 = ranges[g][1];
+      double m[2];
+      for (int p = 0; p < 2; p++) {
+        osp_rigid_simd = p;
+        for (int i = 0; i < n; i++) s->x[i] = s->y[i] = s->z[i] = s->vx[i] = s->vy[i] = s->vz[i] = -1.0;
+        for (size_t k = 0; k < 8 * (size_t)n; k++) rows[p][k] = -1.0;
+        m[p] = osp_system_update_spheres_range(s, b0, b1, rows[p]);
+        double *src[6] = {s->x, s->y, s->z, s->vx, s->vy, s->vz};
+        for (int k = 0; k < 6; k++) memcpy(out[p][k], src[k], (size_t)n * sizeof(double));
+      }
+      osp_rigid_simd = 1;
+      assert_true(m[0] > 0.0 && m[0] < 1e-4); /* minimum image: (L/2)^2 = 1e-4 at most */
+      assert_memory_equal(&m[0], &m[1], sizeof m[0]);
+      for (int k = 0; k < 6; k++) assert_memory_equal(out[0][k], out[1][k], (size_t)n * sizeof(double));
+      assert_memory_equal(rows[0], rows[1], 8 * (size_t)n * sizeof(double));
+      /* outside the range nothing was written */
+      const int i0 = s->first[b0], i1 = s->first[b1 - 1] + s->count[b1 - 1];
+      for (int i = 0; i < n; i++) {
+        const int inside = i >= i0 && i < i1;
+        assert_true(inside ? rows[1][8 * (size_t)i + 3] == s->r[i] : rows[1][8 * (size_t)i + 3] == -1.0);
+        assert_true(inside ? out[1][0][i] != -1.0 : out[1][0][i] == -1.0);
+      }
+    }
+    s->Z[11] = NAN;
+    for (int p = 0; p < 2; p++) {
+      osp_rigid_simd = p;
+      assert_true(isnan(osp_system_update_spheres_range(s, 8, 16, NULL)));
+      assert_false(isnan(osp_system_update_spheres_range(s, 12, 16, NULL)));
+    }
+    osp_rigid_simd = 1;
+    for (int p = 0; p < 2; p++) {
+      osp_free(&rows[p]);
+      for (int k = 0; k < 6; k++) osp_free(&out[p][k]);
+    }
+    osp_system_destroy(&s);
+  }
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_torque_free_top),
       cmocka_unit_test(test_free_fall),
+      cmocka_unit_test(test_sphere_update_paths),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

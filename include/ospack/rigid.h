@@ -29,6 +29,10 @@ void osp_rigid_kick_drift_range(osp_system *sys, double h, double dt, int b0, in
 void osp_rigid_reduce_kick_range(osp_system *sys, double h, int b0, int b1);
 double osp_system_update_spheres_range(osp_system *sys, int b0, int b1, double *rows);
 
+/** 1 (default): on AVX-512 the sphere update runs 8 spheres per instruction (each lane the
+ *  scalar loop's operations in its order); 0: the scalar loop (the tests compare the two). */
+extern int osp_rigid_simd;
+
 /** Rotation matrix (body -> space, row-major) of a unit quaternion. */
 void osp_quat_to_matrix(double q0, double q1, double q2, double q3, double A[9]);
 

@@ -372,19 +372,16 @@ void osp_system_update_spheres(osp_system *s)
   OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, lo, hi, NULL));
 }
 
-/* Body force and torque (+ gravity) of bodies [b0, b1), then, when `kick`, the half kick by h
- * (kick_body's operations in its order), on restrict locals (through s-> every store could
- * alias every array) with the force and torque kept in registers. */
-static void reduce_range(osp_system *s, double h, int b0, int b1, int kick)
+/* Body force and torque (+ gravity) of bodies [b0, b1), on restrict locals (through s-> every
+ * store could alias every array); reduce_range then kicks.  (One body per SIMD lane with a
+ * masked gather per sphere ran 1.25x slower than this loop: see sums_avx512.) */
+static void sums_range(osp_system *s, int b0, int b1)
 {
   const double *restrict x = s->x, *restrict y = s->y, *restrict z = s->z;
   const double *restrict fxs = s->fx, *restrict fys = s->fy, *restrict fzs = s->fz;
   const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z, *restrict mass = s->mass;
-  const double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
   double *restrict FX = s->FX, *restrict FY = s->FY, *restrict FZ = s->FZ;
   double *restrict TX = s->TX, *restrict TY = s->TY, *restrict TZ = s->TZ;
-  double *restrict VX = s->VX, *restrict VY = s->VY, *restrict VZ = s->VZ;
-  double *restrict L1 = s->Lb1, *restrict L2 = s->Lb2, *restrict L3 = s->Lb3;
   const int *restrict first = s->first, *restrict count = s->count;
   const double g = s->par.g;
   for (int b = b0; b < b1; b++) {
@@ -401,24 +398,91 @@ static void reduce_range(osp_system *s, double h, int b0, int b1, int kick)
       ty += dz * ax - dx * az;
       tz += dx * ay - dy * ax;
     }
-    fz = fz - mass[b] * g;
     FX[b] = fx;
     FY[b] = fy;
-    FZ[b] = fz;
+    FZ[b] = fz - mass[b] * g;
     TX[b] = tx;
     TY[b] = ty;
     TZ[b] = tz;
-    if (!kick) continue;
-    const double im = h / mass[b];
-    VX[b] += im * fx;
-    VY[b] += im * fy;
-    VZ[b] += im * fz;
-    double A[9];
-    osp_quat_to_matrix(q0[b], q1[b], q2[b], q3[b], A);
-    L1[b] += h * (A[0] * tx + A[3] * ty + A[6] * tz);
-    L2[b] += h * (A[1] * tx + A[4] * ty + A[7] * tz);
-    L3[b] += h * (A[2] * tx + A[5] * ty + A[8] * tz);
   }
+}
+
+#ifdef __AVX512F__
+/* The body sums of sums_range for bodies of n <= 8 spheres each, 8 bodies at a time: the 8n
+ * consecutive values of an array are n loads, and the k-th sphere of the 8 bodies (element
+ * n j + k for body j) comes out of them by ceil(n/2) two-vector permutes; each body's sums
+ * then run over its spheres in their order, as in sums_range, bit for bit.  Returns the first
+ * body it did not do (the rest, fewer than 8, go to sums_range). */
+static int sums_avx512(osp_system *s, int b0, int b1)
+{
+  const int n = s->nmax;
+  if (n < 1 || n > 8) return b0;
+  __m512i idx[8][4];
+  __mmask8 msk[8][4];
+  for (int k = 0; k < n; k++)
+    for (int p = 0; p < (n + 1) / 2; p++) {
+      long long e[8];
+      unsigned mk = 0;
+      for (int j = 0; j < 8; j++) {
+        const int el = n * j + k;
+        e[j] = el & 15;
+        if (el >> 4 == p) mk |= 1u << j;
+      }
+      idx[k][p] = _mm512_loadu_si512(e);
+      msk[k][p] = (__mmask8)mk;
+    }
+  const double *arr[6] = {s->x, s->y, s->z, s->fx, s->fy, s->fz};
+  const double g = s->par.g;
+  const __m512d zero = _mm512_setzero_pd();
+  int b = b0;
+  for (; b + 8 <= b1; b += 8) {
+    const int i0 = s->first[b];
+    if (s->first[b + 7] != i0 + 7 * n || s->count[b + 7] != n) break; /* not uniform */
+    __m512d col[6][8];
+    for (int a = 0; a < 6; a++) {
+      __m512d L[9];
+      for (int v = 0; v < n; v++) L[v] = _mm512_loadu_pd(arr[a] + i0 + 8 * v);
+      L[n] = zero;
+      for (int k = 0; k < n; k++) {
+        __m512d c = _mm512_permutex2var_pd(L[0], idx[k][0], L[1]);
+        for (int p = 1; p < (n + 1) / 2; p++)
+          c = _mm512_mask_mov_pd(c, msk[k][p], _mm512_permutex2var_pd(L[2 * p], idx[k][p], L[2 * p + 1]));
+        col[a][k] = c;
+      }
+    }
+    const __m512d X = _mm512_loadu_pd(s->X + b), Y = _mm512_loadu_pd(s->Y + b), Z = _mm512_loadu_pd(s->Z + b);
+    __m512d fx = zero, fy = zero, fz = zero, tx = zero, ty = zero, tz = zero;
+    for (int k = 0; k < n; k++) {
+      const __m512d dx = _mm512_sub_pd(col[0][k], X), dy = _mm512_sub_pd(col[1][k], Y);
+      const __m512d dz = _mm512_sub_pd(col[2][k], Z);
+      const __m512d ax = col[3][k], ay = col[4][k], az = col[5][k];
+      fx = _mm512_add_pd(fx, ax);
+      fy = _mm512_add_pd(fy, ay);
+      fz = _mm512_add_pd(fz, az);
+      tx = _mm512_add_pd(tx, _mm512_sub_pd(_mm512_mul_pd(dy, az), _mm512_mul_pd(dz, ay)));
+      ty = _mm512_add_pd(ty, _mm512_sub_pd(_mm512_mul_pd(dz, ax), _mm512_mul_pd(dx, az)));
+      tz = _mm512_add_pd(tz, _mm512_sub_pd(_mm512_mul_pd(dx, ay), _mm512_mul_pd(dy, ax)));
+    }
+    fz = _mm512_sub_pd(fz, _mm512_mul_pd(_mm512_loadu_pd(s->mass + b), _mm512_set1_pd(g)));
+    _mm512_storeu_pd(s->FX + b, fx);
+    _mm512_storeu_pd(s->FY + b, fy);
+    _mm512_storeu_pd(s->FZ + b, fz);
+    _mm512_storeu_pd(s->TX + b, tx);
+    _mm512_storeu_pd(s->TY + b, ty);
+    _mm512_storeu_pd(s->TZ + b, tz);
+  }
+  return b;
+}
+#endif
+
+static void reduce_range(osp_system *s, double h, int b0, int b1, int kick)
+{
+#ifdef __AVX512F__
+  if (osp_rigid_simd) sums_range(s, sums_avx512(s, b0, b1), b1);
+  else
+#endif
+    sums_range(s, b0, b1);
+  if (kick) kick_range(s, h, b0, b1);
 }
 
 void osp_rigid_reduce(osp_system *s)

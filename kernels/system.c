@@ -83,6 +83,7 @@ int osp_system_create(osp_system **out, const osp_shape *shape, int nbody, doubl
   }
   s->rmax = rmax;
   s->bound_r = bound;
+  s->nmax = shape->n;
   for (int b = 0; b < nbody; b++) {
     s->mass[b] = m;
     s->I1[b] = m * shape->inertia[0];

@@ -63,6 +63,7 @@ typedef struct osp_system {
   double *I1, *I2, *I3;//!< principal moments of inertia [kg m^2]
   double *iI1, *iI2, *iI3; //!< their inverses (the step multiplies by them) [1/(kg m^2)]
   int *first, *count;  //!< sphere range of each body
+  int nmax;            //!< largest sphere count of a body
   int *id;             //!< original body index (stable through Morton sorting)
   int *flag;           //!< per-body scratch of the integrator
   /* constants */

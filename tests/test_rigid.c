@@ -9,6 +9,7 @@
 #include "ospack/sim.h"
 #include "ospack/system.h"
 
+#include <stdlib.h>
 #include <string.h>
 
 /* An asymmetric body: three unequal spheres in a bent chain (I1 < I2 < I3 all distinct). */
@@ -184,6 +185,44 @@ static void test_sphere_update_paths(void **state)
         assert_true(inside ? rows[1][8 * (size_t)i + 3] == s->r[i] : rows[1][8 * (size_t)i + 3] == -1.0);
         assert_true(inside ? out[1][0][i] != -1.0 : out[1][0][i] == -1.0);
       }
+    }
+    /* the body sums and kick: the same on both paths, for ranges not a multiple of 8 */
+    for (int i = 0; i < n; i++) {
+      s->fx[i] = lcg(&st) - 0.5;
+      s->fy[i] = lcg(&st) - 0.5;
+      s->fz[i] = lcg(&st) - 0.5;
+    }
+    for (int g = 0; g < 4; g++) {
+      double *bo[2][9];
+      for (int p = 0; p < 2; p++) {
+        double *dst[9] = {s->FX, s->FY, s->FZ, s->TX, s->TY, s->TZ, s->VX, s->Lb1, s->Lb3};
+        double keep[9][64];
+        for (int k = 0; k < 9; k++) memcpy(keep[k], dst[k], (size_t)nb * sizeof(double));
+        osp_rigid_simd = p;
+        osp_rigid_reduce_kick_range(s, 1e-3, ranges[g][0], ranges[g][1]);
+        for (int k = 0; k < 9; k++) {
+          bo[p][k] = malloc((size_t)nb * sizeof(double));
+          memcpy(bo[p][k], dst[k], (size_t)nb * sizeof(double));
+          memcpy(dst[k], keep[k], (size_t)nb * sizeof(double)); /* undo for the other path */
+        }
+      }
+      osp_rigid_simd = 1;
+      for (int k = 0; k < 9; k++) {
+        assert_memory_equal(bo[0][k], bo[1][k], (size_t)nb * sizeof(double));
+        free(bo[0][k]);
+        free(bo[1][k]);
+      }
+    }
+    /* the sums themselves against a direct sum (gravity included) */
+    osp_rigid_reduce(s);
+    for (int b = 0; b < nb; b++) {
+      double fz = 0, tx = 0;
+      for (int i = s->first[b]; i < s->first[b] + s->count[b]; i++) {
+        fz += s->fz[i];
+        tx += (s->y[i] - s->Y[b]) * s->fz[i] - (s->z[i] - s->Z[b]) * s->fy[i];
+      }
+      assert_rel(s->FZ[b], fz - s->mass[b] * s->par.g, 1e-12, "body force");
+      assert_rel(s->TX[b], tx, 1e-12, "body torque");
     }
     s->Z[11] = NAN;
     for (int p = 0; p < 2; p++) {

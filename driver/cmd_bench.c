@@ -147,7 +147,7 @@ static int suite_scaling(const bench_opts *o, const bench_template *t, bench_tab
     if (all[k] <= top) sizes[n++] = all[k];
   if (n == 0 || (o->seen_particles && sizes[n - 1] != top)) sizes[n++] = (int)top;
   if (o->million) sizes[n++] = 333334; /* 1,000,002 trimer spheres */
-  int st = bench_scaling_run(t, sizes, n, (int)o->repeats, o->relax, o->csv, tab, NULL, stdout);
+  int st = bench_scaling_run(t, sizes, n, (int)o->repeats, o->steps, o->relax, o->csv, tab, NULL, stdout);
   printf("\n");
   return st;
 }
@@ -247,7 +247,8 @@ int cmd_bench(int argc, char **argv)
        S_STEPS | S_PEAK | S_THREADS | S_SCALING | S_RUN | S_ALL},
       {{"seed", 's', CLI_INT, &o.seed, 0, 2147483647, "S", "seed of the template pour [1]", 0}, M},
       {{"steps", 0, CLI_INT, &o.steps, 1, 100000000, "K",
-        "whole steps per sample [about 3e6 sphere-steps; run: 2000]", 0}, S_STEPS | S_THREADS | S_RUN},
+        "whole steps per sample [about 3e6 sphere-steps; run: 2000; scaling: 40 at every size]", 0},
+       S_STEPS | S_THREADS | S_SCALING | S_RUN},
       {{"template", 0, CLI_INT, &o.template_n, 60, 20000, "N", "particles in the template pour [300]", 0}, M},
       {{"template-time", 0, CLI_REAL, &o.template_time, 0.05, 10, "S",
         "simulated time of the template pour [s] [0.4]", 0}, M},
@@ -333,6 +334,7 @@ int cmd_bench(int argc, char **argv)
   if (!st && suite->mask & (S_SCALING | S_ALL)) {
     bench_opts so = o;
     if (suite->mask & S_ALL) so.million = 0;
+    if (!o.seen_steps) so.steps = 40; /* about one candidate-scan period, at every size */
     st = suite_scaling(&so, &tmpl, &tab);
   }
   if (!st && suite->mask & S_RUN) st = suite_run(&o, &tmpl, &tab);

@@ -203,6 +203,12 @@ void osp_rigid_kick_drift(osp_system *s, double h, double dt)
 
 int osp_rigid_simd = 1;
 
+/* spheres ahead whose lines the AVX-512 sphere update prefetches (prefetches past an array's
+ * end are harmless: they do not fault) */
+#ifndef OSP_UPDATE_PREFETCH
+#define OSP_UPDATE_PREFETCH 64
+#endif
+
 #ifdef __AVX512F__
 /* The sphere update on 8 consecutive spheres at a time.  The bodies of 8 consecutive spheres
  * are at most 8 consecutive bodies (each owns at least one sphere), so each body field is one
@@ -233,6 +239,17 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
   for (int i = i0; i < iend; i += 8) {
     const int n = iend - i < 8 ? iend - i : 8;
     const __mmask8 sm = (__mmask8)((1u << n) - 1u);
+    { /* 30 streams are more than the hardware prefetcher follows from memory (1.10x at
+       * 100,000 trimers): each array's line OSP_UPDATE_PREFETCH spheres ahead */
+      const int ip = i + OSP_UPDATE_PREFETCH < iend ? i + OSP_UPDATE_PREFETCH : iend - 1;
+      const double *pa[] = {ox, oy, oz, x0, y0, z0, r, invm, x, y, z, vx, vy, vz};
+      for (int a = 0; a < 14; a++) _mm_prefetch((const char *)(pa[a] + ip), _MM_HINT_T0);
+      if ((i & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
+        const int bp = body[i] + OSP_UPDATE_PREFETCH / 3 < b1 ? body[i] + OSP_UPDATE_PREFETCH / 3 : b1 - 1;
+        const double *pb[] = {q0, q1, q2, q3, L1, L2, L3, iI1, iI2, iI3, PX, PY, PZ, VX, VY, VZ};
+        for (int a = 0; a < 16; a++) _mm_prefetch((const char *)(pb[a] + bp), _MM_HINT_T0);
+      }
+    }
     const int bb = body[i], nb = b1 - bb < 8 ? b1 - bb : 8;
     const __mmask8 bm = (__mmask8)((1u << nb) - 1u);
     const __m512i bi = _mm512_maskz_loadu_epi32((__mmask16)sm, body + i);

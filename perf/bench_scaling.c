@@ -10,19 +10,6 @@
 #include <math.h>
 #include <string.h>
 
-typedef struct whole_ctx {
-  osp_sim *sim;
-  long steps;
-  int status;
-} whole_ctx;
-
-static void whole(void *p)
-{
-  whole_ctx *c = p;
-  int st = osp_sim_run(c->sim, c->steps);
-  if (st && !c->status) c->status = st;
-}
-
 static int write_csv(const char *path, const bench_scaling_point *p, int n)
 {
   osp_afile af;
@@ -44,65 +31,84 @@ static int write_csv(const char *path, const bench_scaling_point *p, int n)
   return osp_afile_commit(&af);
 }
 
-int bench_scaling_run(const bench_template *t, const int *sizes, int nsizes, int repeats, long relax,
-                      const char *csv_path, bench_table *tab, bench_scaling_point *pts, FILE *out)
+int bench_scaling_run(const bench_template *t, const int *sizes, int nsizes, int repeats, long steps,
+                      long relax, const char *csv_path, bench_table *tab, bench_scaling_point *pts, FILE *out)
 {
   if (nsizes < 1 || nsizes > BENCH_SCALING_MAX) return OSP_ERROR(OSP_ERANGE, "1 to %d sizes", BENCH_SCALING_MAX);
+  if (repeats < 1) repeats = 1;
+  if (repeats > BENCH_REPEATS_CAP) repeats = BENCH_REPEATS_CAP;
+  if (steps < 1) steps = 1;
   bench_scaling_point p[BENCH_SCALING_MAX];
   memset(p, 0, sizeof p);
   int thr = bench_threads();
-  char what[96];
-  snprintf(what, sizeof what, "bench scaling: whole step against N, %d repeats", repeats);
+  char what[128];
+  snprintf(what, sizeof what, "bench scaling: whole step against N, %d rounds of %ld steps at every size", repeats,
+           steps);
   bench_print_config(out, what, thr);
-  fprintf(out, "  template %d %s particles (seed %llu)\n\n", t->nbody, t->shape.name,
+  fprintf(out, "  template %d %s particles (seed %llu)\n", t->nbody, t->shape.name,
           (unsigned long long)t->seed);
-  fprintf(out, "%10s %10s %7s %12s %12s %12s %12s %8s %8s %8s %8s %9s %8s %5s\n", "particles", "spheres",
+  fprintf(out, "  method   every bed built first; each round times every size once, in alternating order, so\n"
+               "           the machine's load falls on all sizes alike; growth = median of the rounds' ratios\n\n");
+  fprintf(out, "%10s %10s %7s %12s %12s %12s %12s %8s %8s %8s %8s %9s %8s %5s %8s\n", "particles", "spheres",
           "steps", "ns/sph-step", "ns min", "ns cpu", "sph-steps/s", "B/sph", "system", "neigh", "cells",
-          "pairs/sph", "bed [s]", "busy");
+          "pairs/sph", "bed [s]", "busy", "rebuilds");
+  osp_sim *sim[BENCH_SCALING_MAX] = {NULL};
+  long b0[BENCH_SCALING_MAX];
+  static double tw[BENCH_SCALING_MAX][BENCH_REPEATS_CAP], tc[BENCH_SCALING_MAX][BENCH_REPEATS_CAP];
   int st = OSP_OK;
   for (int k = 0; k < nsizes && !st; k++) {
-    osp_sim *sim = NULL;
     bench_bed_info bi;
-    st = bench_bed_create(&sim, t, sizes[k], NULL, relax, &bi);
-    if (st) break;
-    const double ns = sim->sys->nsph;
-    whole_ctx c = {sim, (long)fmax(3.0, round(3e6 / ns)), OSP_OK};
-    long b0 = sim->nl->builds;
-    bench_stat s;
-    bench_time(whole, &c, 1, repeats, 1, &s);
-    st = c.status;
-    p[k].particles = sim->sys->nbody;
-    p[k].spheres = sim->sys->nsph;
+    st = bench_bed_create(&sim[k], t, sizes[k], NULL, relax, &bi);
+    if (!st) {
+      p[k].bed_seconds = bi.seconds;
+      b0[k] = sim[k]->nl->builds;
+    }
+  }
+  for (int r = 0; r < repeats && !st; r++)
+    for (int kk = 0; kk < nsizes && !st; kk++) {
+      const int k = r % 2 ? nsizes - 1 - kk : kk;
+      const double c0 = bench_cpu_time(), t0 = osp_wtime();
+      st = osp_sim_run(sim[k], steps);
+      tw[k][r] = osp_wtime() - t0;
+      tc[k][r] = bench_cpu_time() - c0;
+    }
+  for (int k = 0; k < nsizes && !st; k++) {
+    const double ns = sim[k]->sys->nsph, items = ns * (double)steps;
+    double w[BENCH_REPEATS_CAP], c[BENCH_REPEATS_CAP];
+    memcpy(w, tw[k], (size_t)repeats * sizeof w[0]);
+    memcpy(c, tc[k], (size_t)repeats * sizeof c[0]);
+    const double med = bench_median(w, repeats), mn = bench_min(w, repeats), cpu = bench_median(c, repeats);
+    p[k].particles = sim[k]->sys->nbody;
+    p[k].spheres = sim[k]->sys->nsph;
     p[k].threads = thr;
-    p[k].steps = c.steps;
-    p[k].ns_median = 1e9 * s.median / (ns * c.steps);
-    p[k].ns_min = 1e9 * s.min / (ns * c.steps);
-    p[k].busy = s.cpu / (s.median * thr);
-    p[k].ns_cpu = 1e9 * s.cpu / thr / (ns * c.steps);
-    bench_bytes_per_sphere(sim, &p[k].bytes_system, &p[k].bytes_neigh, &p[k].bytes_cells);
-    p[k].pairs_per_sphere = (double)sim->nl->npairs / ns;
-    p[k].rebuilds = sim->nl->builds - b0;
-    p[k].bed_seconds = bi.seconds;
-    osp_sim_destroy(&sim);
-    fprintf(out, "%10d %10d %7ld %12.2f %12.2f %12.2f %12.4g %8.1f %8.1f %8.1f %8.1f %9.2f %8.2f %5.2f\n",
+    p[k].steps = steps;
+    p[k].ns_median = 1e9 * med / items;
+    p[k].ns_min = 1e9 * mn / items;
+    p[k].busy = cpu / (med * thr);
+    p[k].ns_cpu = 1e9 * cpu / thr / items;
+    bench_bytes_per_sphere(sim[k], &p[k].bytes_system, &p[k].bytes_neigh, &p[k].bytes_cells);
+    p[k].pairs_per_sphere = (double)sim[k]->nl->npairs / ns;
+    p[k].rebuilds = sim[k]->nl->builds - b0[k];
+    fprintf(out, "%10d %10d %7ld %12.2f %12.2f %12.2f %12.4g %8.1f %8.1f %8.1f %8.1f %9.2f %8.2f %5.2f %8ld\n",
             p[k].particles, p[k].spheres, p[k].steps, p[k].ns_median, p[k].ns_min, p[k].ns_cpu,
             1e9 / p[k].ns_median, p[k].bytes_system + p[k].bytes_neigh + p[k].bytes_cells,
             p[k].bytes_system, p[k].bytes_neigh, p[k].bytes_cells, p[k].pairs_per_sphere,
-            p[k].bed_seconds, p[k].busy);
-    fflush(out);
-    bench_row r;
-    memset(&r, 0, sizeof r);
-    snprintf(r.name, sizeof r.name, "whole step N=%d", p[k].particles);
-    snprintf(r.item, sizeof r.item, "sphere-step");
-    r.items = ns * c.steps;
-    r.threads = thr;
-    r.median = s.median;
-    r.min = s.min;
-    r.cpu = s.cpu;
-    r.sphere_steps_per_second = r.items / s.median;
-    snprintf(r.limit, sizeof r.limit, "%.1f B/sphere", p[k].bytes_system + p[k].bytes_neigh + p[k].bytes_cells);
-    if (tab) bench_table_add(tab, &r);
+            p[k].bed_seconds, p[k].busy, p[k].rebuilds);
+    bench_row row;
+    memset(&row, 0, sizeof row);
+    snprintf(row.name, sizeof row.name, "whole step N=%d", p[k].particles);
+    snprintf(row.item, sizeof row.item, "sphere-step");
+    row.items = items;
+    row.threads = thr;
+    row.median = med;
+    row.min = mn;
+    row.cpu = cpu;
+    row.sphere_steps_per_second = items / med;
+    snprintf(row.limit, sizeof row.limit, "%.1f B/sphere", p[k].bytes_system + p[k].bytes_neigh + p[k].bytes_cells);
+    if (tab) bench_table_add(tab, &row);
   }
+  fflush(out);
+  for (int k = 0; k < nsizes; k++) osp_sim_destroy(&sim[k]);
   if (st) return st;
   /* growth up to 100,000 particles */
   int lo = 0, hi = -1;
@@ -110,11 +116,18 @@ int bench_scaling_run(const bench_template *t, const int *sizes, int nsizes, int
     if (p[k].particles < p[lo].particles) lo = k;
     if (p[k].particles <= 100000 && (hi < 0 || p[k].particles > p[hi].particles)) hi = k;
   }
-  if (hi >= 0 && hi != lo)
-    fprintf(out, "\ncost per sphere-step grows x%.2f (wall) and x%.2f (CPU time) from %d to %d particles "
-                 "(goal: <= x1.30)\n",
-            p[hi].ns_median / p[lo].ns_median, p[hi].ns_cpu / p[lo].ns_cpu, p[lo].particles,
-            p[hi].particles);
+  if (hi >= 0 && hi != lo) {
+    double q[BENCH_REPEATS_CAP];
+    const double per = (double)p[lo].spheres / p[hi].spheres; /* same steps at both sizes */
+    for (int r = 0; r < repeats; r++) q[r] = tw[hi][r] / tw[lo][r] * per;
+    const double qmed = bench_median(q, repeats), qmin = bench_min(q, repeats);
+    double qmax = q[0];
+    for (int r = 1; r < repeats; r++) qmax = q[r] > qmax ? q[r] : qmax;
+    fprintf(out, "\ncost per sphere-step grows x%.2f from %d to %d particles (median of %d rounds' ratios, "
+                 "range %.2f-%.2f; medians' ratio x%.2f wall, x%.2f CPU time; goal: <= x1.30)\n",
+            qmed, p[lo].particles, p[hi].particles, repeats, qmin, qmax, p[hi].ns_median / p[lo].ns_median,
+            p[hi].ns_cpu / p[lo].ns_cpu);
+  }
   if (pts) memcpy(pts, p, (size_t)nsizes * sizeof *p);
   if (csv_path) OSP_TRY(write_csv(csv_path, p, nsizes));
   return OSP_OK;

@@ -36,6 +36,15 @@ grep -q "^360 atoms" "$tmp/bed.data" || fail "data file does not hold 360 atoms"
 [ "$(sed -n 3p "$tmp/bed.rigid")" = 120 ] || fail "rigid infile does not list 120 bodies"
 [ "$(grep -c . "$tmp/bed.rigid")" -eq 123 ] || fail "rigid infile has the wrong number of lines"
 
+# scaling: the sizes up to --particles (1,000 and 1,200), the same steps at each, one CSV row each
+"$OSPACK" bench scaling --template 60 --template-time 0.15 --particles 1200 --repeats 3 --relax 5 --steps 4 \
+  --threads 1 --csv "$tmp/sc.csv" > "$tmp/sc" 2> "$tmp/err" || fail "scaling suite exited $?: $(cat "$tmp/err")"
+grep -q "3 rounds of 4 steps at every size" "$tmp/sc" || fail "scaling does not state its rounds and steps"
+grep -q "^cost per sphere-step grows x[0-9.]* from 1000 to 1200 particles (median of 3 rounds" "$tmp/sc" ||
+  fail "scaling prints no growth: $(tail -3 "$tmp/sc")"
+[ "$(grep -c . "$tmp/sc.csv")" -eq 3 ] || fail "scaling CSV: expected a header and 2 rows"
+awk -F, 'NR > 1 && $4 != 4 { exit 1 }' "$tmp/sc.csv" || fail "scaling CSV: steps per sample is not 4 at every size"
+
 "$OSPACK" bench steps --particles 0 --bogus > /dev/null 2> "$tmp/err2" && fail "bad options accepted"
 [ "$(wc -l < "$tmp/err2")" -eq 2 ] || fail "expected one message per problem: $(cat "$tmp/err2")"
 "$OSPACK" bench peak --csv x.csv > /dev/null 2>&1 && fail "peak accepted --csv"

@@ -238,36 +238,22 @@ static void pair_block(const pair_ctx *restrict c, const int *restrict ib, const
     }
     return;
   }
-  /* S in pair order.  The pairs come sorted by first member, so the first member's sum is kept
-   * in registers while it repeats (no store-to-load chain through memory); this changes no
-   * rounding: no other pair of the block touches it in between (every second member j of the
-   * block's pairs is above its first member, and the later first members are above i). */
-  if (np <= 0) return;
-  int cur = ib[0];
-  double ax = fx[cur], ay = fy[cur], az = fz[cur];
+  /* In pair order, straight read-modify-writes: no other pair of the block touches a first
+   * member between its pairs (every second member j of the block's pairs is above its first
+   * member, and the later first members are above i), so its sum rounds as if kept in a
+   * register; keeping it in registers while it repeats ran 1.19x slower (the branch on "same
+   * first member" follows the contacts' random count and mispredicts). */
   for (int q = 0; q < np; q++) {
     const int i = ib[q], j = jb[q];
-    if (i != cur) {
-      fx[cur] = ax;
-      fy[cur] = ay;
-      fz[cur] = az;
-      cur = i;
-      ax = fx[i];
-      ay = fy[i];
-      az = fz[i];
-    }
-    ax += fbx[q];
-    ay += fby[q];
-    az += fbz[q];
+    fx[i] += fbx[q];
+    fy[i] += fby[q];
+    fz[i] += fbz[q];
     if (j < jend) {
       fx[j] -= fbx[q];
       fy[j] -= fby[q];
       fz[j] -= fbz[q];
     }
   }
-  fx[cur] = ax;
-  fy[cur] = ay;
-  fz[cur] = az;
 }
 
 /* Pass A on np pairs (ib[q], jb[q]): append those within ri + rj + skin2 to (oi, oj). */

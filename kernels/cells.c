@@ -169,6 +169,8 @@ void osp_neigh_free_plan(osp_neigh *nl)
   nl->ccap = NULL;
   nl->cn = nl->cx = NULL;
   osp_free(&nl->xsplit);
+  free(nl->xw);
+  nl->xw = NULL;
   osp_free(&nl->xstart);
   nl->xcap_t = 0;
   nl->xnt = 0;
@@ -184,6 +186,7 @@ void osp_neigh_destroy(osp_neigh **nlp)
   osp_neigh_free_plan(nl);
   osp_free(&nl->xk);
   osp_free(&nl->pk);
+  osp_free(&nl->pk2);
   free_cell_copies(nl);
   for (int t = 0; t < nl->nbuf; t++) free(nl->buf[t]);
   free(nl->buf);
@@ -434,6 +437,6 @@ size_t osp_neigh_bytes(const osp_neigh *nl)
              (size_t)nl->cap_g * (4 * sizeof(double) + 2 * sizeof(int));
   for (int t = 0; t < nl->nbuf; t++) b += nl->bufcap[t] * sizeof(int);
   for (int t = 0; t < nl->xcap_t; t++) b += nl->ccap[t] * 2 * sizeof(int);
-  b += (size_t)nl->cap_pk * 8 * sizeof(double);
+  b += (size_t)nl->cap_pk * (nl->pk2 ? 16 : 8) * sizeof(double);
   return b;
 }

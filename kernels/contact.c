@@ -287,7 +287,9 @@ static int scan_block(const pair_ctx *restrict c, const int *restrict ib, const 
  * allocated. */
 static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
 {
-  if (nl->xnt == nt && nl->xbuild == nl->builds) return OSP_OK;
+  if (nl->xnt == nt && nl->xbuild == nl->builds && !nl->xdirty) return OSP_OK;
+  const int same_team = nl->xnt == nt; /* keep the measured speeds */
+  nl->xdirty = 0;
   nl->xnt = 0;
   const int n = nl->n;
   const long P = (long)nl->npairs;
@@ -300,18 +302,28 @@ static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
     nl->cx = calloc((size_t)nt, sizeof *nl->cx);
     nl->xsplit = osp_alloc((size_t)nt + 1, sizeof(int));
     nl->xstart = osp_alloc((size_t)nt + 1, sizeof(int));
-    int ok = nl->ci && nl->cj && nl->ccap && nl->cn && nl->cx && nl->xsplit && nl->xstart;
+    nl->xw = calloc((size_t)nt, sizeof *nl->xw);
+    int ok = nl->ci && nl->cj && nl->ccap && nl->cn && nl->cx && nl->xsplit && nl->xstart && nl->xw;
     nl->xcap_t = ok ? nt : 0;
     if (!ok) return OSP_ENOMEM;
   }
   int *split = nl->xsplit, *xs = nl->xstart;
   split[0] = 0;
   split[nt] = n;
-  /* equal shares of the step's work, about OSP_SPLIT_SPHERE_SHARE of it per sphere (the body
-   * and sphere passes) and the rest per listed pair (the pair loop) */
+  double wsum = 0.0;
+  for (int t = 0; t < nt; t++) {
+    if (!same_team || !(nl->xw[t] > 0.0)) nl->xw[t] = 1.0;
+    wsum += nl->xw[t];
+  }
+  /* shares of the step's work in proportion to the threads' speeds xw (equal until the
+   * simulation measures them), the work counted as about OSP_SPLIT_SPHERE_SHARE of it per
+   * sphere (the body and sphere passes) and the rest per listed pair (the pair loop); the
+   * split changes which thread computes what, never a result */
   const double ws = OSP_SPLIT_SPHERE_SHARE / (n > 0 ? n : 1), wp = (1.0 - OSP_SPLIT_SPHERE_SHARE) / (P > 0 ? P : 1);
-  for (int t = 1; t < nt; t++) { /* first sphere whose work before it reaches t / nt */
-    const double target = (double)t / nt;
+  double wcum = 0.0;
+  for (int t = 1; t < nt; t++) { /* first sphere whose work before it reaches the share of threads < t */
+    wcum += nl->xw[t - 1];
+    const double target = wcum / wsum;
     int lo = split[t - 1], hi = n;
     while (lo < hi) {
       int mid = lo + (hi - lo) / 2;
@@ -394,9 +406,14 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
 #ifdef __AVX512F__
   if (nl->cap_pk < s->nsph) { /* the packed rows of the force loop */
     osp_free(&nl->pk);
+    osp_free(&nl->pk2);
     nl->pk = osp_alloc(8 * ((size_t)s->nsph + s->nsph / 8 + 64), sizeof(double));
     nl->cap_pk = nl->pk ? s->nsph + s->nsph / 8 + 64 : 0;
     if (!nl->pk) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
+  }
+  if (nt > 1 && !nl->pk2) { /* a team's second set of rows (sim.c) */
+    nl->pk2 = osp_alloc(8 * (size_t)nl->cap_pk, sizeof(double));
+    if (!nl->pk2) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
   }
 #endif
   const pair_ctx c = make_ctx(s, nl);
@@ -454,14 +471,14 @@ static void pack_rows(const pair_ctx *c, int i0, int i1)
   }
 }
 
-void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team, int rows_fresh)
+void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team, const double *rows)
 {
   const int nt = nl->xnt, n = s->nsph;
   pair_ctx c = make_ctx(s, nl);
 #ifdef __AVX512F__
-  if (osp_contact_packed && nl->cap_pk >= n) c.pk = nl->pk;
+  if (osp_contact_packed && nl->cap_pk >= n) c.pk = rows ? (double *)rows : nl->pk;
 #endif
-  if (c.pk && !rows_fresh) {
+  if (c.pk && !rows) {
     pack_rows(&c, (int)((long)n * t / team), (int)((long)n * (t + 1) / team));
     if (team > 1) {
 #pragma omp barrier
@@ -479,13 +496,13 @@ int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
                                  "scan them first (osp_contact_candidates)");
   const int nt = nl->xnt;
   if (nt <= 1) {
-    osp_contact_forces_team(s, nl, 0, 1, 0);
+    osp_contact_forces_team(s, nl, 0, 1, NULL);
     return OSP_OK;
   }
 #pragma omp parallel num_threads(nt)
   {
 #ifdef _OPENMP
-    osp_contact_forces_team(s, nl, omp_get_thread_num(), omp_get_num_threads(), 0);
+    osp_contact_forces_team(s, nl, omp_get_thread_num(), omp_get_num_threads(), NULL);
 #endif
   }
   return OSP_OK;

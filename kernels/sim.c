@@ -141,6 +141,7 @@ void osp_sim_destroy(osp_sim **simp)
   osp_sim *sim = *simp;
   if (!sim) return;
   free(sim->slot);
+  free(sim->busy);
   osp_system_destroy(&sim->sys);
   osp_cells_destroy(&sim->cells);
   osp_neigh_destroy(&sim->nl);
@@ -173,14 +174,21 @@ typedef struct team_run {
   int refresh;     //!< 1: it stopped after the sphere update of step `done`: refresh the lists, then its forces
   double d2;       //!< the largest squared displacement then
   double t_step;   //!< start of that step (its timer)
-  double *slot;    //!< [team] each thread's largest squared displacement
+  double *slot;    //!< [2 team] each thread's largest squared displacement, by the step's parity
+  int64_t step0;   //!< the system's step when the team began
 } team_run;
 
 /* Steps on thread t of a team of `team` threads (team 1: one thread, no OpenMP construct at
  * all).  Thread t owns the spheres [s0, s1) of the pair loop's thread plan and their bodies
- * [b0, b1): it integrates them, updates their spheres and computes their forces; two barriers
- * a step (positions ready before anyone reads them; read before anyone moves them again) are
- * the only synchronisation.  Timers are thread 0's. */
+ * [b0, b1): it integrates them, updates their spheres and computes their forces.  The only
+ * reads of another thread's data are the pair loop's of the packed rows (and the maximum
+ * displacement of each thread), so one barrier a step suffices when the steps alternate
+ * between two sets of rows and two sets of slots: step k + 2 overwrites what step k wrote
+ * only after the barrier of step k + 1, which every thread reaches after its step-k pair
+ * loop.  Without the second set of rows (the portable loop reads the arrays) a second barrier
+ * keeps the arrays from moving while they are read.  Every decision uses values all threads
+ * see alike (the slots, the step count from step0), so all take the same branch.  Timers
+ * are thread 0's. */
 static void run_team(team_run *r, int t, int team)
 {
   osp_sim *sim = r->sim;
@@ -193,12 +201,19 @@ static void run_team(team_run *r, int t, int team)
     s1 = nl->xsplit[t + 1];
   }
   const int b0 = s0 < s->nsph ? s->body[s0] : s->nbody, b1 = s1 < s->nsph ? s->body[s1] : s->nbody;
-  double *rows = NULL;
+  double *rows0 = NULL, *rows1 = NULL;
 #ifdef __AVX512F__
-  if (osp_contact_packed && !sim->use_ref && nl->cap_pk >= s->nsph) rows = nl->pk;
+  if (osp_contact_packed && !sim->use_ref && nl->cap_pk >= s->nsph) {
+    rows0 = nl->pk;
+    rows1 = team > 1 ? nl->pk2 : NULL;
+  }
 #endif
+  const int one_barrier = rows1 != NULL;
   const int lead = t == 0;
+  double *busy = team > 1 ? sim->busy + t : NULL, t_mark = osp_wtime();
   for (long k = 0; k < r->n; k++) {
+    double *rows = (k & 1) && rows1 ? rows1 : rows0;
+    double *slot = r->slot + (one_barrier ? (k & 1) * team : 0);
     const double t_step = osp_wtime();
     {
       TIMER_START(sim, OSP_T_DRIFT);
@@ -208,19 +223,21 @@ static void run_team(team_run *r, int t, int team)
     double d2 = 0.0;
     {
       TIMER_START(sim, OSP_T_SPHERES);
-      r->slot[t] = osp_system_update_spheres_range(s, b0, b1, rows);
+      slot[t] = osp_system_update_spheres_range(s, b0, b1, rows);
       if (team > 1) {
+        *busy += osp_wtime() - t_mark;
 #pragma omp barrier
+        t_mark = osp_wtime();
       }
       for (int u = 0; u < team; u++) /* every thread the same maximum, NaN included */
-        d2 = r->slot[u] > d2 || r->slot[u] != r->slot[u] ? r->slot[u] : d2;
+        d2 = slot[u] > d2 || slot[u] != slot[u] ? slot[u] : d2;
       if (lead) TIMER_STOP(sim, OSP_T_SPHERES);
     }
     /* the list or its candidates changed behind the simulation's back (a benchmark, a test):
      * start afresh rather than trust them */
     const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
     /* a long quiet epoch: rescan with a narrower candidate skin */
-    const long quiet = s->step + 1 - sim->scan_step;
+    const long quiet = r->step0 + k + 1 - sim->scan_step; /* s->step is the lead's to advance */
     const int narrow = quiet >= 4 * OSP_SCAN_STEPS && next_skin2(sim, sqrt(d2), quiet) < 0.5 * sim->skin2;
     if (sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow) { /* every thread takes the same branch */
       if (lead) {
@@ -234,7 +251,7 @@ static void run_team(team_run *r, int t, int team)
     {
       TIMER_START(sim, OSP_T_FORCE);
       if (sim->use_ref) osp_contact_forces_ref(s, nl); /* team 1 only */
-      else osp_contact_forces_team(s, nl, t, team, rows != NULL);
+      else osp_contact_forces_team(s, nl, t, team, rows);
       if (lead) TIMER_STOP(sim, OSP_T_FORCE);
     }
     {
@@ -245,8 +262,10 @@ static void run_team(team_run *r, int t, int team)
     {
       TIMER_START(sim, OSP_T_REDUCE);
       osp_rigid_reduce_kick_range(s, half, b0, b1);
-      if (team > 1) {
+      if (team > 1 && !one_barrier) {
+        *busy += osp_wtime() - t_mark;
 #pragma omp barrier
+        t_mark = osp_wtime();
       }
       if (lead) TIMER_STOP(sim, OSP_T_REDUCE);
     }
@@ -258,10 +277,43 @@ static void run_team(team_run *r, int t, int team)
 #endif
     }
   }
+  if (busy) *busy += osp_wtime() - t_mark;
   if (lead) {
     r->refresh = 0;
     r->done = r->n;
   }
+}
+
+/* team steps a speed measurement needs before it moves the split */
+#define OSP_BALANCE_STEPS 20
+
+/* The threads' speeds for the pair loop's next plan (contact.c splits the work in proportion
+ * to them), from the time each thread of the team worked, its barrier waits excluded, on its
+ * share since the last rebalance: on two vCPUs that do not deliver equal speed (one of them
+ * shared with other work, or a core's second hardware thread) equal shares leave one thread
+ * waiting at the barrier for 10-35 % of a step.  Half a step towards the measured speeds at a
+ * time, within 2x; a change above 2 % re-plans at the scan that follows.  Which thread does
+ * what never changes a result. */
+static void rebalance(osp_sim *sim, int nt)
+{
+  osp_neigh *nl = sim->nl;
+  if (nt < 2 || nl->xnt != nt || !nl->xw || sim->busy_steps < OSP_BALANCE_STEPS) return;
+  double wsum = 0.0, vsum = 0.0;
+  int ok = 1;
+  for (int t = 0; t < nt; t++) {
+    wsum += nl->xw[t];
+    ok &= sim->busy[t] > 0.0;
+  }
+  for (int t = 0; ok && t < nt; t++) vsum += nl->xw[t] / sim->busy[t]; /* speed: share / time */
+  for (int t = 0; ok && t < nt; t++) {
+    const double old = nl->xw[t] * nt / wsum, v = nl->xw[t] / sim->busy[t] * nt / vsum;
+    double w = 0.5 * (old + v);
+    w = w < 0.5 ? 0.5 : (w > 2.0 ? 2.0 : w);
+    if (fabs(w - old) > 0.02 * old) nl->xdirty = 1;
+    nl->xw[t] = w;
+  }
+  for (int t = 0; t < nt; t++) sim->busy[t] = 0.0;
+  sim->busy_steps = 0;
 }
 
 int osp_sim_run(osp_sim *sim, long n)
@@ -283,14 +335,17 @@ int osp_sim_run(osp_sim *sim, long n)
     const osp_neigh *nl = sim->nl;
     /* the team of the pair loop's current plan; one thread when it is stale or absent */
     int nt = nl->xnt > 1 && nl->xbuild == nl->builds && !sim->use_ref ? nl->xnt : 1;
-    if (nt > sim->cap_slot) {
+    if (2 * nt > sim->cap_slot) {
       free(sim->slot);
-      sim->slot = calloc((size_t)nt, sizeof *sim->slot);
-      sim->cap_slot = sim->slot ? nt : 0;
-      if (!sim->slot) nt = 1;
+      free(sim->busy);
+      sim->slot = calloc(2 * (size_t)nt, sizeof *sim->slot);
+      sim->busy = calloc(2 * (size_t)nt, sizeof *sim->busy);
+      sim->cap_slot = sim->slot && sim->busy ? 2 * nt : 0;
+      sim->busy_steps = 0;
+      if (!sim->cap_slot) nt = 1;
     }
     double one = 0.0;
-    team_run r = {sim, n - done, 0, 0, 0.0, 0.0, nt > 1 ? sim->slot : &one};
+    team_run r = {sim, n - done, 0, 0, 0.0, 0.0, nt > 1 ? sim->slot : &one, s->step};
     if (nt > 1) {
 #pragma omp parallel num_threads(nt)
       {
@@ -302,7 +357,9 @@ int osp_sim_run(osp_sim *sim, long n)
       }
     } else run_team(&r, 0, 1);
     done += r.done;
+    if (nt > 1) sim->busy_steps += r.done;
     if (!r.refresh) break;
+    rebalance(sim, nt);
     /* a refresh in the middle of step `done`: rescan the candidates, or rebuild the list when
      * the displacements since its build may have reached (skin - skin2)/2 */
     const double d2 = r.d2, d = sqrt(d2);

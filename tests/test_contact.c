@@ -157,6 +157,24 @@ static void test_candidates_exact(void **state)
         if (memcmp(f0, f1, bytes))
           fail_msg("skin2 = %g skin, %d threads, packed %d: forces differ from the overlapping "
                    "pairs' alone", skins[a] / nl->skin, teams[b], packed);
+        if (teams[b] > 1 && nl->xnt == teams[b]) {
+          /* unequal thread speeds (the simulation measures them): the split follows them, the
+           * forces do not change */
+          for (int t = 0; t < nl->xnt; t++) nl->xw[t] = t == 0 ? 3.0 : 1.0;
+          nl->xdirty = 1;
+          assert_int_equal(osp_contact_candidates(s, nl, skins[a]), OSP_OK);
+          const int n0 = nl->xsplit[1], n1 = nl->xsplit[2] - nl->xsplit[1];
+          if (!(n0 > 2 * n1 && n0 < 4 * n1))
+            fail_msg("%d threads, speeds 3:1:..: %d and %d spheres on the first two", teams[b], n0, n1);
+          for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN;
+          assert_int_equal(osp_contact_forces_cached(s, nl), OSP_OK);
+          memcpy(f1, s->fx, n * sizeof(double));
+          memcpy(f1 + n, s->fy, n * sizeof(double));
+          memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
+          if (memcmp(f0, f1, bytes)) fail_msg("%d threads, unequal split: the forces changed", teams[b]);
+          for (int t = 0; t < nl->xnt; t++) nl->xw[t] = 1.0;
+          nl->xdirty = 1;
+        }
         osp_par_min = saved;
       }
   osp_contact_packed = 1;

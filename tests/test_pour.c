@@ -91,22 +91,28 @@ static void test_deterministic_across_threads(void **state)
   c.phi_points = 20000;
   osp_pour_result r1, r2;
   osp_sim *k1, *k2;
-  int saved = osp_par_min;
+  int saved = osp_par_min, threads0 = omp_get_max_threads();
   osp_par_min = 0; /* run every threaded path, however small the system */
   omp_set_num_threads(1);
   int st = osp_pour_run(&sh, &par, &c, &r1, &k1);
-  omp_set_num_threads(2);
-  st |= osp_pour_run(&sh, &par, &c, &r2, &k2);
   if (st && st != OSP_EFAILED) fail_msg("pour failed: %s", osp_error_message());
-  assert_true(k1 && k2);
-  for (int i = 0; i < k1->sys->nsph; i++) {
-    assert_true(k1->sys->z[i] == k2->sys->z[i]);
-    assert_true(k1->sys->x[i] == k2->sys->x[i]);
+  /* 3 and 5 threads on this machine's cores: threads fall behind each other at random, which
+   * the team's one barrier a step (two sets of rows) must survive */
+  const int teams[3] = {2, 3, 5};
+  for (int k = 0; k < 3; k++) {
+    omp_set_num_threads(teams[k]);
+    st = osp_pour_run(&sh, &par, &c, &r2, &k2);
+    if (st && st != OSP_EFAILED) fail_msg("pour failed on %d threads: %s", teams[k], osp_error_message());
+    assert_true(k1 && k2);
+    for (int i = 0; i < k1->sys->nsph; i++)
+      if (k1->sys->z[i] != k2->sys->z[i] || k1->sys->x[i] != k2->sys->x[i])
+        fail_msg("%d threads: sphere %d differs from the 1-thread pour", teams[k], i);
+    assert_true(r1.steps == r2.steps);
+    osp_sim_destroy(&k2);
   }
-  assert_true(r1.steps == r2.steps);
+  omp_set_num_threads(threads0);
   osp_par_min = saved;
   osp_sim_destroy(&k1);
-  osp_sim_destroy(&k2);
 #else
   skip();
 #endif

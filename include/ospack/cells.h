@@ -57,6 +57,8 @@ typedef struct osp_neigh {
   long xbuild;        //!< the build it was planned on
   int xcap_t;         //!< threads allocated for
   int *xsplit;        //!< [xnt + 1] first sphere of each thread's range
+  double *xw;         //!< [xcap_t] each thread's relative speed, for the split (1 until measured)
+  int xdirty;         //!< xw changed since the plan: re-plan at the next scan
   int *xstart;        //!< [xnt + 1] offsets into xk by thread
   int *xk;            //!< cross pairs: the earlier pairs whose second member a thread owns
   size_t xcap;        //!< allocated entries of xk
@@ -69,6 +71,8 @@ typedef struct osp_neigh {
   long nscan;         //!< candidate scans so far (a simulation checks that the last was its own)
   double *pk;         //!< [8 cap_pk] x y z r vx vy vz invm per sphere, one cache line (AVX-512 loop)
   int cap_pk;         //!< spheres allocated in pk
+  double *pk2;        //!< [8 cap_pk] a second set of rows for a team of threads: steps alternate between
+                      //!< the two, so that no thread overwrites rows another may still read
 } osp_neigh;
 
 int osp_neigh_create(osp_neigh **nl, double skin);

@@ -64,6 +64,8 @@ typedef struct osp_sim {
   long scan_id;          //!< nl->nscan after the last of them (another scan of nl: rebuild)
   double *slot;          //!< [cap_slot] the step team's per-thread largest displacements
   int cap_slot;          //!< threads allocated in slot
+  double *busy;          //!< [cap_slot] each team thread's time at work (barrier waits excluded) since the last rebalance [s]
+  long busy_steps;       //!< team steps those times cover
   double timer[OSP_T_COUNT];  //!< accumulated seconds
   long calls[OSP_T_COUNT];    //!< timer calls
 } osp_sim;

@@ -52,11 +52,19 @@ void osp_contact_walls_range(osp_system *s, int i0, int i1)
   const double Es = s->hertz.E_star, alpha = s->hertz.alpha;
   double *restrict fx = s->fx, *restrict fy = s->fy, *restrict fz = s->fz;
   if (s->periodic) {
+    /* only bodies within their bounding radius of the floor can touch it (z_i - r_i >=
+     * Z - bound_r); the others' spheres would add an exact 0 to a force that is never -0 */
+    const double br = s->bound_r;
+    for (int b = i0 < i1 ? s->body[i0] : 0, bend = i0 < i1 ? s->body[i1 - 1] + 1 : 0; b < bend; b++) {
+      if (s->Z[b] - br > 0.0) continue; /* NaN goes on, and shows in the force */
+      const int j0 = s->first[b] > i0 ? s->first[b] : i0;
+      const int j1 = s->first[b] + s->count[b] < i1 ? s->first[b] + s->count[b] : i1;
 #pragma omp simd
-    for (int i = i0; i < i1; i++) {
-      double delta = s->r[i] - s->z[i];
-      double dp = delta > 0.0 ? delta : 0.0;
-      fz[i] += osp_hertz_force(dp, -s->vz[i], s->r[i], 1.0 / s->invm[i], Es, alpha);
+      for (int i = j0; i < j1; i++) {
+        double delta = s->r[i] - s->z[i];
+        double dp = delta > 0.0 ? delta : 0.0;
+        fz[i] += osp_hertz_force(dp, -s->vz[i], s->r[i], 1.0 / s->invm[i], Es, alpha);
+      }
     }
     return;
   }

@@ -1,10 +1,12 @@
 /** \file test_hertz.c  Hertz law, restitution calibration, head-on collisions against theory. */
 #include "testutil.h"
 
+#include "ospack/contact.h"
 #include "ospack/error.h"
 #include "ospack/hertz.h"
 #include "ospack/shape.h"
 #include "ospack/sim.h"
+#include "ospack/rigid.h"
 #include "ospack/system.h"
 
 #include <gsl/gsl_sf_gamma.h>
@@ -141,6 +143,46 @@ static void test_floor_bounce(void **state)
   osp_sim_destroy(&sim);
 }
 
+/* The floor force of every sphere of tilted chains at heights around their bounding radius
+ * (the floor loop skips bodies whose centre is above it): each sphere gets the Hertz force of
+ * its own overlap with the floor, and the spheres clear of it get nothing. */
+static void test_floor_every_sphere(void **state)
+{
+  (void)state;
+  double c[4][3] = {{0, 0, 0}, {1.5e-3, 0, 0}, {3e-3, 0, 0}, {4.5e-3, 0, 0}};
+  double r[4] = {1e-3, 1e-3, 1.2e-3, 0.8e-3};
+  osp_shape sh;
+  assert_int_equal(osp_shape_from_spheres(&sh, "chain", 4, (const double(*)[3])c, r), OSP_OK);
+  osp_params par;
+  osp_params_defaults(&par);
+  const int nb = 24;
+  osp_system *s;
+  assert_int_equal(osp_system_create(&s, &sh, nb, 0.05, 0.05, &par), OSP_OK);
+  for (int b = 0; b < nb; b++) {
+    const double a = 0.13 * b; /* rotation about y: one end dips towards the floor */
+    s->q0[b] = cos(0.5 * a);
+    s->q2[b] = sin(0.5 * a);
+    s->X[b] = 0.002 * b;
+    s->Y[b] = 0.01;
+    s->Z[b] = s->bound_r * (0.3 + 0.04 * b); /* from well inside the bounding radius to above it */
+    s->VZ[b] = -0.01 * b;
+  }
+  osp_system_update_spheres(s);
+  for (int i = 0; i < s->nsph; i++) s->fx[i] = s->fy[i] = s->fz[i] = 0.0;
+  osp_contact_walls(s);
+  int touching = 0;
+  for (int i = 0; i < s->nsph; i++) {
+    const double delta = s->r[i] - s->z[i];
+    const double want = delta > 0.0 ? osp_hertz_force(delta, -s->vz[i], s->r[i], 1.0 / s->invm[i],
+                                                      s->hertz.E_star, s->hertz.alpha)
+                                    : 0.0;
+    touching += delta > 0.0;
+    if (s->fz[i] != want) fail_msg("sphere %d (body %d): floor force %g, want %g", i, s->body[i], s->fz[i], want);
+  }
+  if (!(touching > 5 && touching < s->nsph / 2)) fail_msg("%d of %d spheres touch the floor", touching, s->nsph);
+  osp_system_destroy(&s);
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
@@ -148,6 +190,7 @@ int main(void)
       cmocka_unit_test(test_restitution_ode),
       cmocka_unit_test(test_head_on_collision),
       cmocka_unit_test(test_floor_bounce),
+      cmocka_unit_test(test_floor_every_sphere),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

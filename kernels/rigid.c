@@ -203,8 +203,7 @@ void osp_rigid_kick_drift(osp_system *s, double h, double dt)
 
 int osp_rigid_simd = 1;
 
-/* spheres ahead whose lines the AVX-512 sphere update prefetches (prefetches past an array's
- * end are harmless: they do not fault) */
+/* spheres ahead whose lines the AVX-512 sphere update prefetches (clamped to its range) */
 #ifndef OSP_UPDATE_PREFETCH
 #define OSP_UPDATE_PREFETCH 64
 #endif
@@ -244,8 +243,8 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
       const int ip = i + OSP_UPDATE_PREFETCH < iend ? i + OSP_UPDATE_PREFETCH : iend - 1;
       const double *pa[] = {ox, oy, oz, x0, y0, z0, r, invm, x, y, z, vx, vy, vz};
       for (int a = 0; a < 14; a++) _mm_prefetch((const char *)(pa[a] + ip), _MM_HINT_T0);
-      if ((i & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
-        const int bp = body[i] + OSP_UPDATE_PREFETCH / 3 < b1 ? body[i] + OSP_UPDATE_PREFETCH / 3 : b1 - 1;
+      if (((i - i0) & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
+        const int bp = body[ip];
         const double *pb[] = {q0, q1, q2, q3, L1, L2, L3, iI1, iI2, iI3, PX, PY, PZ, VX, VY, VZ};
         for (int a = 0; a < 16; a++) _mm_prefetch((const char *)(pb[a] + bp), _MM_HINT_T0);
       }

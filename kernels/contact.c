@@ -288,12 +288,12 @@ static int scan_block(const pair_ctx *restrict c, const int *restrict ib, const 
 static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
 {
   if (nl->xnt == nt && nl->xbuild == nl->builds && !nl->xdirty) return OSP_OK;
-  const int same_team = nl->xnt == nt; /* keep the measured speeds */
   nl->xdirty = 0;
   nl->xnt = 0;
   const int n = nl->n;
   const long P = (long)nl->npairs;
   if (nl->xcap_t < nt) {
+    nl->xw_nt = 0; /* the speeds go with the old arrays */
     osp_neigh_free_plan(nl);
     nl->ci = calloc((size_t)nt, sizeof *nl->ci);
     nl->cj = calloc((size_t)nt, sizeof *nl->cj);
@@ -311,10 +311,7 @@ static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
   split[0] = 0;
   split[nt] = n;
   double wsum = 0.0;
-  for (int t = 0; t < nt; t++) {
-    if (!same_team || !(nl->xw[t] > 0.0)) nl->xw[t] = 1.0;
-    wsum += nl->xw[t];
-  }
+  for (int t = 0; t < nt; t++) wsum += osp_neigh_speed(nl, nt, t);
   /* shares of the step's work in proportion to the threads' speeds xw (equal until the
    * simulation measures them), the work counted as about OSP_SPLIT_SPHERE_SHARE of it per
    * sphere (the body and sphere passes) and the rest per listed pair (the pair loop); the
@@ -322,7 +319,7 @@ static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
   const double ws = OSP_SPLIT_SPHERE_SHARE / (n > 0 ? n : 1), wp = (1.0 - OSP_SPLIT_SPHERE_SHARE) / (P > 0 ? P : 1);
   double wcum = 0.0;
   for (int t = 1; t < nt; t++) { /* first sphere whose work before it reaches the share of threads < t */
-    wcum += nl->xw[t - 1];
+    wcum += osp_neigh_speed(nl, nt, t - 1);
     const double target = wcum / wsum;
     int lo = split[t - 1], hi = n;
     while (lo < hi) {

@@ -301,16 +301,21 @@ static void rebalance(osp_sim *sim, int nt)
   double wsum = 0.0, vsum = 0.0;
   int ok = 1;
   for (int t = 0; t < nt; t++) {
-    wsum += nl->xw[t];
+    wsum += osp_neigh_speed(nl, nt, t); /* what the current split was made with */
     ok &= sim->busy[t] > 0.0;
   }
-  for (int t = 0; ok && t < nt; t++) vsum += nl->xw[t] / sim->busy[t]; /* speed: share / time */
+  for (int t = 0; ok && t < nt; t++) vsum += osp_neigh_speed(nl, nt, t) / sim->busy[t]; /* share / time */
   for (int t = 0; ok && t < nt; t++) {
-    const double old = nl->xw[t] * nt / wsum, v = nl->xw[t] / sim->busy[t] * nt / vsum;
+    const double old = osp_neigh_speed(nl, nt, t) * nt / wsum;
+    const double v = osp_neigh_speed(nl, nt, t) / sim->busy[t] * nt / vsum;
     double w = 0.5 * (old + v);
     w = w < 0.5 ? 0.5 : (w > 2.0 ? 2.0 : w);
     if (fabs(w - old) > 0.02 * old) nl->xdirty = 1;
-    nl->xw[t] = w;
+    sim->busy[t] = w; /* written to xw below, once every old value is read */
+  }
+  if (ok) {
+    for (int t = 0; t < nt; t++) nl->xw[t] = sim->busy[t];
+    nl->xw_nt = nt;
   }
   for (int t = 0; t < nt; t++) sim->busy[t] = 0.0;
   sim->busy_steps = 0;
@@ -358,8 +363,8 @@ int osp_sim_run(osp_sim *sim, long n)
     } else run_team(&r, 0, 1);
     done += r.done;
     if (nt > 1) sim->busy_steps += r.done;
+    rebalance(sim, nt); /* used by the next plan: this run's next scan, or the next run's */
     if (!r.refresh) break;
-    rebalance(sim, nt);
     /* a refresh in the middle of step `done`: rescan the candidates, or rebuild the list when
      * the displacements since its build may have reached (skin - skin2)/2 */
     const double d2 = r.d2, d = sqrt(d2);

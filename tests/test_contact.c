@@ -161,6 +161,7 @@ static void test_candidates_exact(void **state)
           /* unequal thread speeds (the simulation measures them): the split follows them, the
            * forces do not change */
           for (int t = 0; t < nl->xnt; t++) nl->xw[t] = t == 0 ? 3.0 : 1.0;
+          nl->xw_nt = nl->xnt;
           nl->xdirty = 1;
           assert_int_equal(osp_contact_candidates(s, nl, skins[a]), OSP_OK);
           const int n0 = nl->xsplit[1], n1 = nl->xsplit[2] - nl->xsplit[1];

@@ -59,6 +59,7 @@ typedef struct osp_neigh {
   int *xsplit;        //!< [xnt + 1] first sphere of each thread's range
   double *xw;         //!< [xcap_t] each thread's relative speed, for the split (1 until measured)
   int xdirty;         //!< xw changed since the plan: re-plan at the next scan
+  int xw_nt;          //!< the team size xw were measured for (kept through plans for other sizes)
   int *xstart;        //!< [xnt + 1] offsets into xk by thread
   int *xk;            //!< cross pairs: the earlier pairs whose second member a thread owns
   size_t xcap;        //!< allocated entries of xk
@@ -86,6 +87,14 @@ void osp_neigh_destroy(osp_neigh **nl);
  *  does not depend on the number of threads. */
 int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *y,
                     const double *z, const double *r, const int *body, int n);
+
+/** The relative speed of thread t of a team of nt that the pair loop's split uses: the one
+ *  measured for a team of this size (xw, kept through plans for other sizes, as when a
+ *  benchmark alternates 1 and 2 threads), or 1. */
+static inline double osp_neigh_speed(const osp_neigh *nl, int nt, int t)
+{
+  return nl->xw && nl->xw_nt == nt && nl->xw[t] > 0.0 ? nl->xw[t] : 1.0;
+}
 
 /** Free the pair loop's per-thread plan (xsplit, xstart, the candidate lists; contact.c
  *  allocates them) and mark it absent. */

@@ -113,12 +113,11 @@ static inline void force8(const pair_ctx *restrict c, const int *restrict ib, co
   transpose8(ri_, a);
   transpose8(rj_, b);
   const __m512d zero = _mm512_setzero_pd();
-  const int rn = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
   __m512d dx = _mm512_sub_pd(a[0], b[0]), dy = _mm512_sub_pd(a[1], b[1]), dz = _mm512_sub_pd(a[2], b[2]);
   dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(c->lx),
-                                       _mm512_roundscale_pd(_mm512_mul_pd(dx, _mm512_set1_pd(c->ilx)), rn)));
+                                       _mm512_roundscale_pd(_mm512_mul_pd(dx, _mm512_set1_pd(c->ilx)), OSP_ROUND_NEAREST)));
   dy = _mm512_sub_pd(dy, _mm512_mul_pd(_mm512_set1_pd(c->ly),
-                                       _mm512_roundscale_pd(_mm512_mul_pd(dy, _mm512_set1_pd(c->ily)), rn)));
+                                       _mm512_roundscale_pd(_mm512_mul_pd(dy, _mm512_set1_pd(c->ily)), OSP_ROUND_NEAREST)));
   const __m512d rc = _mm512_add_pd(a[3], b[3]);
   const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
                                    _mm512_mul_pd(dz, dz));

@@ -292,9 +292,8 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     const __m512d wi = _mm512_sub_pd(_mm512_add_pd(W, _mm512_mul_pd(wx, dy)), _mm512_mul_pd(wy, dx));
     __m512d ex = _mm512_sub_pd(xi, SPH8(x0)), ey = _mm512_sub_pd(yi, SPH8(y0));
     const __m512d ez = _mm512_sub_pd(zi, SPH8(z0));
-    const int near = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC; /* rint in the default mode */
-    ex = _mm512_sub_pd(ex, _mm512_mul_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), near)));
-    ey = _mm512_sub_pd(ey, _mm512_mul_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), near)));
+    ex = _mm512_sub_pd(ex, _mm512_mul_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), OSP_ROUND_NEAREST)));
+    ey = _mm512_sub_pd(ey, _mm512_mul_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), OSP_ROUND_NEAREST)));
     const __m512d e2 = _mm512_maskz_mov_pd(
         sm, _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)), _mm512_mul_pd(ez, ez)));
     m = _mm512_max_pd(e2, m); /* e2 > m ? e2 : m, as the scalar loop */

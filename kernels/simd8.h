@@ -5,6 +5,10 @@
 #ifdef __AVX512F__
 #include <immintrin.h>
 
+/* roundscale's mode for rint in the default rounding mode: a macro, since the intrinsic needs
+ * an integer constant expression (clang refuses a const variable) */
+#define OSP_ROUND_NEAREST (_MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)
+
 /* Rows r[0..7] (8 doubles each) to columns c[0..7]: c[k] holds element k of every row. */
 static inline void transpose8(const __m512d r[8], __m512d c[8])
 {

@@ -467,12 +467,12 @@ static void pack_rows(const pair_ctx *c, int i0, int i1)
   }
 }
 
-void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team, const double *rows)
+void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team, double *rows)
 {
   const int nt = nl->xnt, n = s->nsph;
   pair_ctx c = make_ctx(s, nl);
 #ifdef __AVX512F__
-  if (osp_contact_packed && nl->cap_pk >= n) c.pk = rows ? (double *)rows : nl->pk;
+  if (osp_contact_packed && nl->cap_pk >= n) c.pk = rows ? rows : nl->pk;
 #endif
   if (c.pk && !rows) {
     pack_rows(&c, (int)((long)n * t / team), (int)((long)n * (t + 1) / team));

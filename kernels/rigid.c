@@ -427,11 +427,13 @@ static void sums_range(osp_system *s, int b0, int b1)
  * consecutive values of an array are n loads, and the k-th sphere of the 8 bodies (element
  * n j + k for body j) comes out of them by ceil(n/2) two-vector permutes; each body's sums
  * then run over its spheres in their order, as in sums_range, bit for bit.  Returns the first
- * body it did not do (the rest, fewer than 8, go to sums_range). */
+ * body it did not do (the rest, fewer than 8, or all when the bodies' sphere counts differ, go
+ * to sums_range). */
 static int sums_avx512(osp_system *s, int b0, int b1)
 {
   const int n = s->nmax;
-  if (n < 1 || n > 8) return b0;
+  /* every body of n spheres (nmax is the largest count, so the total says whether all are) */
+  if (n < 1 || n > 8 || s->nsph != s->nbody * n) return b0;
   __m512i idx[8][4];
   __mmask8 msk[8][4];
   for (int k = 0; k < n; k++)
@@ -452,7 +454,6 @@ static int sums_avx512(osp_system *s, int b0, int b1)
   int b = b0;
   for (; b + 8 <= b1; b += 8) {
     const int i0 = s->first[b];
-    if (s->first[b + 7] != i0 + 7 * n || s->count[b + 7] != n) break; /* not uniform */
     __m512d col[6][8];
     for (int a = 0; a < 6; a++) {
       __m512d L[9];

@@ -311,12 +311,9 @@ static void rebalance(osp_sim *sim, int nt)
     double w = 0.5 * (old + v);
     w = w < 0.5 ? 0.5 : (w > 2.0 ? 2.0 : w);
     if (fabs(w - old) > 0.02 * old) nl->xdirty = 1;
-    sim->busy[t] = w; /* written to xw below, once every old value is read */
+    nl->xw[t] = w; /* the later threads' old speeds are not this entry */
   }
-  if (ok) {
-    for (int t = 0; t < nt; t++) nl->xw[t] = sim->busy[t];
-    nl->xw_nt = nt;
-  }
+  if (ok) nl->xw_nt = nt;
   for (int t = 0; t < nt; t++) sim->busy[t] = 0.0;
   sim->busy_steps = 0;
 }

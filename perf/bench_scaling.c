@@ -54,7 +54,7 @@ int bench_scaling_run(const bench_template *t, const int *sizes, int nsizes, int
           "pairs/sph", "bed [s]", "busy", "rebuilds");
   osp_sim *sim[BENCH_SCALING_MAX] = {NULL};
   long b0[BENCH_SCALING_MAX];
-  static double tw[BENCH_SCALING_MAX][BENCH_REPEATS_CAP], tc[BENCH_SCALING_MAX][BENCH_REPEATS_CAP];
+  double tw[BENCH_SCALING_MAX][BENCH_REPEATS_CAP], tc[BENCH_SCALING_MAX][BENCH_REPEATS_CAP]; /* 26 kB */
   int st = OSP_OK;
   for (int k = 0; k < nsizes && !st; k++) {
     bench_bed_info bi;

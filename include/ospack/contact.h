@@ -29,7 +29,7 @@ int osp_contact_forces_cached(osp_system *sys, const osp_neigh *nl);
  *  body boundaries), or all of them on thread 0 when the team is not the one planned for.
  *  rows: the packed rows the sphere update of this step wrote (nl->pk or nl->pk2), or NULL:
  *  then the loop packs nl->pk itself from the arrays. */
-void osp_contact_forces_team(osp_system *sys, const osp_neigh *nl, int t, int team, const double *rows);
+void osp_contact_forces_team(osp_system *sys, const osp_neigh *nl, int t, int team, double *rows);
 
 /** 1 (default): on AVX-512 the fast loop reads one packed cache line per sphere instead of
  *  gathering from eight arrays; 0: the `omp simd` gathers (the tests compare the two). */

@@ -13,9 +13,7 @@ fail() {
   exit 1
 }
 # each kill lets one to two generations pass (one written, then a random delay of up to one
-# more): with 16 generations the tenth kill came at generation 9-13 in eight runs, and one run
-# in about fifteen failed (its message lost; "completed before the tenth kill" is the likely
-# one); 24 leave room
+# more): with 16 generations the tenth kill came at generation 9-13 in eight runs; 24 leave room
 GENS=24
 RUN="--spheres 2 --population 4 --generations $GENS --seed 11 --particles 60 --box-d 2.5
      --stiffness 3e-3 --t-max 0.2 --dt-frac 20 --phi-points 20000 --replicas-incumbent 2 --threads 2 -q"
@@ -29,13 +27,16 @@ echo "uninterrupted run: $GENS generations in $dur s"
 # launch, wait until the checkpoint has advanced past generation $CK (so every launch makes
 # progress however loaded the machine is), then kill -9 after a further random delay drawn
 # uniformly from (0, 1) generation time: inside a pour, between generations or during a write
-ckgen() { awk '$1 == "nrow" { print $3 }' "$T/b/checkpoint" 2> /dev/null; }
+# (empty, and status 0, while there is no checkpoint yet: the loop below must wait then, not
+# stop; it stopped when awk failed on the missing file or `[` on an empty number, and the
+# kill then came before the first checkpoint, the failure seen once in ~15 runs)
+ckgen() { awk '$1 == "nrow" { print $3 }' "$T/b/checkpoint" 2> /dev/null || true; }
 kill_random() {
   local delay pid gen waited=0
   delay=$(awk -v r="$RANDOM" -v g="$gen_s" 'BEGIN { printf "%.2f", g * r / 32767 }')
   "$@" > /dev/null 2>&1 &
   pid=$!
-  while kill -0 "$pid" 2> /dev/null && gen=$(ckgen) && [ "$gen" = "" -o "$gen" -le "$CK" ] 2> /dev/null; do
+  while kill -0 "$pid" 2> /dev/null && gen=$(ckgen) && { [ -z "$gen" ] || [ "$gen" -le "$CK" ]; }; do
     sleep 0.05
     waited=$((waited + 1))
     [ "$waited" -lt 2400 ] || fail "no new generation within 120 s"

@@ -146,23 +146,37 @@ static inline void force8(const pair_ctx *restrict c, const int *restrict ib, co
 }
 #endif
 
+/* rint(v) for |v| < 2^51, which compilers vectorise without SSE4.1's round instruction
+ * (the portable x86-64 build): adding and subtracting 1.5 2^52 rounds to an integer in the
+ * current (nearest) mode, the same bits as rint for every v the minimum image sees. */
+static inline double round_nearest(double v)
+{
+#if defined(__x86_64__) && !defined(__SSE4_1__)
+  const double big = 6755399441055744.0; /* 1.5 2^52 */
+  return (v + big) - big;
+#else
+  return rint(v);
+#endif
+}
+
 /* Pass B on np pairs (ib[q], jb[q]), `omp simd` over gathers from the arrays of the system:
- * the force on the first member, to fb. */
-static void force_soa(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
-                      int np, double *restrict fbx, double *restrict fby, double *restrict fbz)
+ * the force on the first member, to fb.  `uniform` is a constant at each call: with it a
+ * branch in the loop (GCC then vectorises nothing: "control flow in loop"). */
+static inline void force_soa_loop(const pair_ctx *restrict c, const int *restrict ib,
+                                  const int *restrict jb, int np, double *restrict fbx,
+                                  double *restrict fby, double *restrict fbz, const int uniform)
 {
   const double *restrict x = c->x, *restrict y = c->y, *restrict z = c->z, *restrict r = c->r;
   const double *restrict vx = c->vx, *restrict vy = c->vy, *restrict vz = c->vz;
   const double *restrict invm = c->invm;
   const double lx = c->lx, ly = c->ly, ilx = c->ilx, ily = c->ily;
   const double c43E = c->c43E, alpha = c->alpha, kn0 = c->kn0, ms0 = c->ms0;
-  const int uniform = c->uniform;
 #pragma omp simd
   for (int q = 0; q < np; q++) {
     const int i = ib[q], j = jb[q];
     double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
-    dx -= lx * rint(dx * ilx);
-    dy -= ly * rint(dy * ily);
+    dx -= lx * round_nearest(dx * ilx);
+    dy -= ly * round_nearest(dy * ily);
     const double ri = r[i], rj = r[j], rc = ri + rj;
     const double d = sqrt(dx * dx + dy * dy + dz * dz) + 1e-300; /* no 1/0 */
     const double delta = rc - d;
@@ -173,12 +187,22 @@ static void force_soa(const pair_ctx *restrict c, const int *restrict ib, const 
     const double kn = uniform ? kn0 : c43E * sqrt(ri * rj / rc);
     const double ms = uniform ? ms0 : 1.0 / (invm[i] + invm[j]);
     const double sd = sqrt(dp);
-    double f = kn * dp * sd + alpha * sqrt(ms * kn * sd) * vn;
-    f = f > 0.0 ? f * inv_d : 0.0; /* 0 when apart: dp = 0 */
+    const double f0 = kn * dp * sd + alpha * sqrt(ms * kn * sd) * vn;
+    /* 0 when apart (dp = 0) or pulling; the multiply outside the condition (the same bits as
+     * f0 > 0 ? f0 * inv_d : 0, which GCC will not if-convert: a multiply under a condition
+     * might raise an FP flag, and the loop stayed scalar, "control flow in loop") */
+    const double f = (f0 > 0.0 ? f0 : 0.0) * inv_d;
     fbx[q] = f * dx;
     fby[q] = f * dy;
     fbz[q] = f * dz;
   }
+}
+
+static void force_soa(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
+                      int np, double *restrict fbx, double *restrict fby, double *restrict fbz)
+{
+  if (c->uniform) force_soa_loop(c, ib, jb, np, fbx, fby, fbz, 1);
+  else force_soa_loop(c, ib, jb, np, fbx, fby, fbz, 0);
 }
 
 #ifdef __AVX512F__

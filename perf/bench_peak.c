@@ -17,6 +17,8 @@
 #endif
 #if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
 #include <immintrin.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
 #endif
 
 #if defined(__AVX512F__)
@@ -35,6 +37,17 @@ typedef __m256d vd;
 #define V_SQRT(a) _mm256_sqrt_pd(a)
 #define V_DIV(a, b) _mm256_div_pd(a, b)
 #define V_ADD(a, b) _mm256_add_pd(a, b)
+#elif defined(__SSE2__)
+/* no FMA instruction (the portable x86-64 build): a multiply and an add, the same 2 flops per
+ * lane (scalar fma() would be libm's software emulation, ~50x slower than the hardware) */
+#define VBITS 128
+typedef __m128d vd;
+#define V_SET1(x) _mm_set1_pd(x)
+#define V_FMA(a, b, c) _mm_add_pd(_mm_mul_pd(a, b), c)
+#define V_SQRT(a) _mm_sqrt_pd(a)
+#define V_DIV(a, b) _mm_div_pd(a, b)
+#define V_ADD(a, b) _mm_add_pd(a, b)
+#define V_FMA_NAME "mul+add"
 #else
 #define VBITS 64
 typedef double vd;
@@ -43,6 +56,9 @@ typedef double vd;
 #define V_SQRT(a) sqrt(a)
 #define V_DIV(a, b) ((a) / (b))
 #define V_ADD(a, b) ((a) + (b))
+#endif
+#ifndef V_FMA_NAME
+#define V_FMA_NAME "FMA"
 #endif
 #define VLANES (VBITS / 64)
 #define NCHAIN 16
@@ -217,7 +233,7 @@ int bench_peak_measure(bench_peak *p, int repeats, int quick, bench_table *t)
 
   bench_time(run_fma, &c1, 1, repeats, 1, &st);
   p->fma1 = 1e-9 * flops / st.min;
-  snprintf(name, sizeof name, "peak: FMA %d-bit", VBITS);
+  snprintf(name, sizeof name, "peak: " V_FMA_NAME " %d-bit", VBITS);
   add_row(t, name, "flop", flops, 1, &st, p->fma1, 0);
 
   bench_time(run_fma, &c2, 1, repeats, 1, &st);
@@ -235,7 +251,7 @@ int bench_peak_measure(bench_peak *p, int repeats, int quick, bench_table *t)
     st.min = bench_min(tc, got);
     st.median = bench_median(tc, got);
     p->fma2x1 = 1e-9 * 2 * flops / st.min;
-    snprintf(name, sizeof name, "peak: FMA %d-bit, 2 copies", VBITS);
+    snprintf(name, sizeof name, "peak: " V_FMA_NAME " %d-bit, 2 copies", VBITS);
     add_row(t, name, "flop", 2 * flops, 1, &st, p->fma2x1, 0);
   }
 
@@ -281,8 +297,8 @@ int bench_peak_measure(bench_peak *p, int repeats, int quick, bench_table *t)
 void bench_peak_print(const bench_peak *p, FILE *fp)
 {
   fprintf(fp, "ceilings of this machine (fastest samples; %d-bit double vectors):\n", p->vector_bits);
-  fprintf(fp, "  FMA       %8.1f GFLOP/s 1 thread, %8.1f 2 threads (x%.2f), %8.1f two 1-thread copies (x%.2f)\n",
-          p->fma1, p->fma2, p->fma2 / p->fma1, p->fma2x1, p->fma2x1 / p->fma1);
+  fprintf(fp, "  %-9s %8.1f GFLOP/s 1 thread, %8.1f 2 threads (x%.2f), %8.1f two 1-thread copies (x%.2f)\n",
+          V_FMA_NAME, p->fma1, p->fma2, p->fma2 / p->fma1, p->fma2x1, p->fma2x1 / p->fma1);
   fprintf(fp, "  sqrt      %8.2f G/s 1 thread      division %8.2f G/s 1 thread\n", p->sqrt1, p->div1);
   fprintf(fp, "  triad     %8.1f GB/s 1 thread, %8.1f GB/s 2 threads\n", p->triad1, p->triad2);
 }

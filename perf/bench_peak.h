@@ -2,7 +2,8 @@
  *  and STREAM-like triad bandwidth, each measured rather than taken from a data sheet.
  *
  * FMA: 16 independent accumulator chains acc = acc * m + a in the widest double vector the build
- * uses (512-bit with AVX-512, 256-bit with AVX2 + FMA, else scalar fma()), so the loop is
+ * uses (512-bit with AVX-512, 256-bit with AVX2 + FMA, 128-bit SSE2 multiply + add in the
+ * portable x86-64 build, which has no FMA instruction, else scalar fma()), so the loop is
  * bound by FMA throughput, not latency; 2 flops per lane per FMA.  Measured on 1 thread, on 2
  * OpenMP threads, and as two concurrent single-thread copies (two POSIX threads started
  * together): the last shows how much of one core two vCPUs really get.
@@ -19,7 +20,7 @@
 #include "harness.h"
 
 typedef struct bench_peak {
-  int vector_bits;   //!< width of the FMA/sqrt/div kernels (512, 256 or 64)
+  int vector_bits;   //!< width of the FMA/sqrt/div kernels (512, 256, 128 or 64)
   double fma1;       //!< GFLOP/s, 1 thread
   double fma2;       //!< GFLOP/s, 2 OpenMP threads
   double fma2x1;     //!< GFLOP/s, two concurrent single-thread copies together

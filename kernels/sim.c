@@ -9,7 +9,15 @@
 #include "ospack/timer.h"
 
 #include <math.h>
+#include <sched.h>
+#include <stdatomic.h>
 #include <stdlib.h>
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define OSP_PAUSE() _mm_pause()
+#else
+#define OSP_PAUSE() ((void)0)
+#endif
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -166,6 +174,38 @@ static int unstable_report(const osp_sim *sim, const char *what)
                    (long long)s->step, what, s->id[worst], s->Z[worst]);
 }
 
+/* pause instructions a thread spins at the team barrier before it yields its CPU between
+ * looks (~30 us on Zen; a descheduled partner then gets the CPU back at once) */
+#ifndef OSP_BARRIER_SPIN
+#define OSP_BARRIER_SPIN 2000
+#endif
+
+/* A sense-reversing barrier for the step loop's team: libgomp's passive barrier puts the
+ * early thread to sleep in the kernel, and waking it costs more than a short wait (on a
+ * virtual machine, an interrupt to a halted vCPU: 7 against 5 s for a 2,700-sphere pour on
+ * two threads), and spinning without end (OMP_WAIT_POLICY=active) starves a descheduled
+ * partner on a shared machine.  This one spins briefly, then yields.  The release on arrival and the acquire on leaving order every write of the step
+ * before every read after it, as `omp barrier` does. */
+typedef struct team_barrier {
+  atomic_int count; //!< threads arrived in this round
+  atomic_int sense; //!< flips when the last one arrives
+} team_barrier;
+
+static void team_wait(team_barrier *b, int team, int *local)
+{
+  const int sense = !*local;
+  *local = sense;
+  if (atomic_fetch_add_explicit(&b->count, 1, memory_order_acq_rel) == team - 1) {
+    atomic_store_explicit(&b->count, 0, memory_order_relaxed);
+    atomic_store_explicit(&b->sense, sense, memory_order_release);
+    return;
+  }
+  for (long k = 0; atomic_load_explicit(&b->sense, memory_order_acquire) != sense; k++) {
+    if (k < OSP_BARRIER_SPIN) OSP_PAUSE();
+    else sched_yield();
+  }
+}
+
 /* What a team running steps shares. */
 typedef struct team_run {
   osp_sim *sim;
@@ -176,6 +216,7 @@ typedef struct team_run {
   double t_step;   //!< start of that step (its timer)
   double *slot;    //!< [2 team] each thread's largest squared displacement, by the step's parity
   int64_t step0;   //!< the system's step when the team began
+  team_barrier bar; //!< the step's barrier
 } team_run;
 
 /* Steps on thread t of a team of `team` threads (team 1: one thread, no OpenMP construct at
@@ -210,6 +251,7 @@ static void run_team(team_run *r, int t, int team)
 #endif
   const int one_barrier = rows1 != NULL;
   const int lead = t == 0;
+  int sense = 0;
   double *busy = team > 1 ? sim->busy + t : NULL, t_mark = osp_wtime();
   for (long k = 0; k < r->n; k++) {
     double *rows = (k & 1) && rows1 ? rows1 : rows0;
@@ -226,7 +268,7 @@ static void run_team(team_run *r, int t, int team)
       slot[t] = osp_system_update_spheres_range(s, b0, b1, rows);
       if (team > 1) {
         *busy += osp_wtime() - t_mark;
-#pragma omp barrier
+        team_wait(&r->bar, team, &sense);
         t_mark = osp_wtime();
       }
       for (int u = 0; u < team; u++) /* every thread the same maximum, NaN included */
@@ -264,7 +306,7 @@ static void run_team(team_run *r, int t, int team)
       osp_rigid_reduce_kick_range(s, half, b0, b1);
       if (team > 1 && !one_barrier) {
         *busy += osp_wtime() - t_mark;
-#pragma omp barrier
+        team_wait(&r->bar, team, &sense);
         t_mark = osp_wtime();
       }
       if (lead) TIMER_STOP(sim, OSP_T_REDUCE);
@@ -347,7 +389,7 @@ int osp_sim_run(osp_sim *sim, long n)
       if (!sim->cap_slot) nt = 1;
     }
     double one = 0.0;
-    team_run r = {sim, n - done, 0, 0, 0.0, 0.0, nt > 1 ? sim->slot : &one, s->step};
+    team_run r = {sim, n - done, 0, 0, 0.0, 0.0, nt > 1 ? sim->slot : &one, s->step, {0, 0}};
     if (nt > 1) {
 #pragma omp parallel num_threads(nt)
       {

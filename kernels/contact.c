@@ -146,9 +146,11 @@ static inline void force8(const pair_ctx *restrict c, const int *restrict ib, co
 }
 #endif
 
-/* rint(v) for |v| < 2^51, which compilers vectorise without SSE4.1's round instruction
+/* rint(v) for |v| < 2^51 in a form compilers vectorise without SSE4.1's round instruction
  * (the portable x86-64 build): adding and subtracting 1.5 2^52 rounds to an integer in the
- * current (nearest) mode, the same bits as rint for every v the minimum image sees. */
+ * current (nearest, ties to even) mode, the same value as rint for every v the minimum image
+ * sees; only -0 comes out +0 (then dx = -0 - lx * 0 keeps its sign where rint's gives +0, a
+ * difference in the sign of a zero, for two spheres both exactly at x = 0). */
 static inline double round_nearest(double v)
 {
 #if defined(__x86_64__) && !defined(__SSE4_1__)
@@ -160,8 +162,9 @@ static inline double round_nearest(double v)
 }
 
 /* Pass B on np pairs (ib[q], jb[q]), `omp simd` over gathers from the arrays of the system:
- * the force on the first member, to fb.  `uniform` is a constant at each call: with it a
- * branch in the loop (GCC then vectorises nothing: "control flow in loop"). */
+ * the force on the first member, to fb.  `uniform` is a constant at each call (force_soa):
+ * as a variable it is a branch in the loop, and GCC then vectorises nothing ("control flow
+ * in loop"). */
 static inline void force_soa_loop(const pair_ctx *restrict c, const int *restrict ib,
                                   const int *restrict jb, int np, double *restrict fbx,
                                   double *restrict fby, double *restrict fbz, const int uniform)

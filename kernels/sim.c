@@ -180,12 +180,13 @@ static int unstable_report(const osp_sim *sim, const char *what)
 #define OSP_BARRIER_SPIN 2000
 #endif
 
-/* A sense-reversing barrier for the step loop's team: libgomp's passive barrier puts the
+/* A sense-reversing barrier for the step loop's team.  libgomp's passive barrier puts the
  * early thread to sleep in the kernel, and waking it costs more than a short wait (on a
  * virtual machine, an interrupt to a halted vCPU: 7 against 5 s for a 2,700-sphere pour on
- * two threads), and spinning without end (OMP_WAIT_POLICY=active) starves a descheduled
- * partner on a shared machine.  This one spins briefly, then yields.  The release on arrival and the acquire on leaving order every write of the step
- * before every read after it, as `omp barrier` does. */
+ * two threads); spinning without end (OMP_WAIT_POLICY=active) starves a descheduled partner
+ * on a shared machine.  This one spins briefly, then yields.  The release on arrival and the
+ * acquire on leaving order every write of the step before every read after it, as
+ * `omp barrier` does. */
 typedef struct team_barrier {
   atomic_int count; //!< threads arrived in this round
   atomic_int sense; //!< flips when the last one arrives

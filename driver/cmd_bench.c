@@ -202,6 +202,7 @@ static int suite_run(const bench_opts *o, const bench_template *t, bench_table *
     for (int u = 0; u < sim->nl->xnt; u++)
       printf(" %d/%d", sim->nl->xsplit[u + 1] - sim->nl->xsplit[u], sim->nl->cn[u]);
     printf("\n");
+    printf("thread_repartitions: %ld\n", sim->reparts);
     printf("neighbour_builds: %ld\ncandidate_scans: %ld\nlisted_pairs_per_sphere: %.3f\n"
            "candidates_per_sphere: %.3f\ncontacts_per_sphere: %.3f\nkinetic_energy_j: %.6e\n",
            sim->nl->builds, sim->scans, (double)sim->nl->npairs / s->nsph, (double)cands / s->nsph,

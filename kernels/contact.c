@@ -460,6 +460,61 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
   return OSP_OK;
 }
 
+int osp_contact_repartition(osp_system *s, osp_neigh *nl)
+{
+  if (nl->cbuild != nl->builds || nl->xbuild != nl->builds || nl->n != s->nsph)
+    return OSP_ERROR(OSP_EINVAL, "the candidates to deal out again are older than the neighbour "
+                                 "list: scan them first (osp_contact_candidates)");
+  const int nt = nl->xnt;
+  if (nt <= 1 || !nl->xdirty) return OSP_OK;
+  /* every candidate in pair order: each thread's own, in thread order */
+  size_t total = 0;
+  for (int t = 0; t < nt; t++) total += (size_t)(nl->cn[t] - nl->cx[t]);
+  int *gi = osp_alloc(total, sizeof(int)), *gj = osp_alloc(total, sizeof(int));
+  if (!gi || !gj) {
+    osp_free(&gi);
+    osp_free(&gj);
+    return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's new thread split");
+  }
+  size_t m = 0;
+  for (int t = 0; t < nt; t++)
+    for (int q = nl->cx[t]; q < nl->cn[t]; q++, m++) {
+      gi[m] = nl->ci[t][q];
+      gj[m] = nl->cj[t][q];
+    }
+  /* the ranges for the new speeds (and room: a thread's candidates are among its listed
+   * pairs, cross and own, which the plan counts) */
+  if (plan_threads(nl, nt, s)) {
+    osp_free(&gi);
+    osp_free(&gj);
+    nl->cbuild = -1; /* the old lists are gone: the next force loop refuses them */
+    return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
+  }
+  /* thread t: the cross pairs (first member below its range, second in it), then its own
+   * (first member in its range), each in pair order, as a scan would deal them */
+  size_t lo = 0;
+  for (int t = 0; t < nt; t++) {
+    const int s0 = nl->xsplit[t], s1 = nl->xsplit[t + 1];
+    int *oi = nl->ci[t], *oj = nl->cj[t], c = 0;
+    while (lo < total && gi[lo] < s0) lo++;
+    for (size_t q = 0; q < lo; q++)
+      if (gj[q] >= s0 && gj[q] < s1) {
+        oi[c] = gi[q];
+        oj[c++] = gj[q];
+      }
+    nl->cx[t] = c;
+    for (size_t q = lo; q < total && gi[q] < s1; q++) {
+      oi[c] = gi[q];
+      oj[c++] = gj[q];
+    }
+    nl->cn[t] = c;
+  }
+  osp_free(&gi);
+  osp_free(&gj);
+  nl->nrepart++;
+  return OSP_OK;
+}
+
 /* Thread t's forces: zero its spheres, then its cross and own candidates. */
 static void force_thread(const pair_ctx *c, const osp_neigh *nl, int t)
 {

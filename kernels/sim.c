@@ -122,6 +122,9 @@ int osp_sim_refresh(osp_sim *sim)
   return OSP_OK;
 }
 
+long osp_sim_repart_every = 100;
+double osp_sim_repart_tol = 0.05;
+
 int osp_sim_create(osp_sim **out, osp_system *sys)
 {
   *out = NULL;
@@ -130,6 +133,8 @@ int osp_sim_create(osp_sim **out, osp_system *sys)
   sim->sys = sys;
   if (!(sys->par.skin > 0)) sys->par.skin = 0.2 * sys->rmax;
   sim->skin2 = OSP_SKIN2_FRAC * sys->par.skin;
+  sim->repart_every = osp_sim_repart_every > 0 ? osp_sim_repart_every : 100;
+  sim->repart_tol = osp_sim_repart_tol >= 0.0 ? osp_sim_repart_tol : 0.05;
   double rcut = 2.0 * sys->rmax + sys->par.skin;
   int st = osp_cells_plan(&sim->cells, sys->lx, sys->ly, sys->periodic, rcut);
   if (!st) st = osp_neigh_create(&sim->nl, sys->par.skin);
@@ -212,13 +217,27 @@ typedef struct team_run {
   osp_sim *sim;
   long n;          //!< steps asked of the team
   long done;       //!< steps it completed
-  int refresh;     //!< 1: it stopped after the sphere update of step `done`: refresh the lists, then its forces
+  int refresh;     //!< it stopped after the sphere update of step `done`: 1 refresh the lists, 2 deal the candidates out again (the threads' speeds moved), then its forces
   double d2;       //!< the largest squared displacement then
   double t_step;   //!< start of that step (its timer)
-  double *slot;    //!< [2 team] each thread's largest squared displacement, by the step's parity
+  double *slot;    //!< [4 team] each thread's largest squared displacement, then its busy time, by the step's parity
   int64_t step0;   //!< the system's step when the team began
   team_barrier bar; //!< the step's barrier
 } team_run;
+
+/* Whether the busy times bt of a team of `team` (each thread's since the last rebalance)
+ * differ per share of the work by more than sim->repart_tol, a share being the speed the
+ * current split was made with. */
+static int imbalanced(const osp_sim *sim, const double *bt, int team)
+{
+  double lo = INFINITY, hi = 0.0;
+  for (int t = 0; t < team; t++) {
+    const double u = bt[t] / osp_neigh_speed(sim->nl, team, t);
+    lo = u < lo ? u : lo;
+    hi = u > hi ? u : hi;
+  }
+  return lo > 0.0 && hi > (1.0 + sim->repart_tol) * lo;
+}
 
 /* Steps on thread t of a team of `team` threads (team 1: one thread, no OpenMP construct at
  * all).  Thread t owns the spheres [s0, s1) of the pair loop's thread plan and their bodies
@@ -269,6 +288,7 @@ static void run_team(team_run *r, int t, int team)
       slot[t] = osp_system_update_spheres_range(s, b0, b1, rows);
       if (team > 1) {
         *busy += osp_wtime() - t_mark;
+        slot[2 * team + t] = *busy;
         team_wait(&r->bar, team, &sense);
         t_mark = osp_wtime();
       }
@@ -282,9 +302,13 @@ static void run_team(team_run *r, int t, int team)
     /* a long quiet epoch: rescan with a narrower candidate skin */
     const long quiet = r->step0 + k + 1 - sim->scan_step; /* s->step is the lead's to advance */
     const int narrow = quiet >= 4 * OSP_SCAN_STEPS && next_skin2(sim, sqrt(d2), quiet) < 0.5 * sim->skin2;
-    if (sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow) { /* every thread takes the same branch */
+    /* every so often, the busy times all threads see alike: one slower per share than
+     * another beyond the tolerance stops the run to deal the candidates out again */
+    const int repart = team > 1 && r->n - k > sim->repart_every && (k + 1) % sim->repart_every == 0 &&
+                       imbalanced(sim, slot + 2 * team, team);
+    if (sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow || repart) { /* every thread takes the same branch */
       if (lead) {
-        r->refresh = 1;
+        r->refresh = repart && !(sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow) ? 2 : 1;
         r->d2 = d2;
         r->done = k;
         r->t_step = t_step;
@@ -383,7 +407,7 @@ int osp_sim_run(osp_sim *sim, long n)
     if (2 * nt > sim->cap_slot) {
       free(sim->slot);
       free(sim->busy);
-      sim->slot = calloc(2 * (size_t)nt, sizeof *sim->slot);
+      sim->slot = calloc(4 * (size_t)nt, sizeof *sim->slot);
       sim->busy = calloc(2 * (size_t)nt, sizeof *sim->busy);
       sim->cap_slot = sim->slot && sim->busy ? 2 * nt : 0;
       sim->busy_steps = 0;
@@ -405,14 +429,19 @@ int osp_sim_run(osp_sim *sim, long n)
     if (nt > 1) sim->busy_steps += r.done;
     rebalance(sim, nt); /* used by the next plan: this run's next scan, or the next run's */
     if (!r.refresh) break;
-    /* a refresh in the middle of step `done`: rescan the candidates, or rebuild the list when
-     * the displacements since its build may have reached (skin - skin2)/2 */
-    const double d2 = r.d2, d = sqrt(d2);
-    const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
-    if (d2 == d2 && !foreign) sim->skin2 = next_skin2(sim, d, s->step + 1 - sim->scan_step);
-    const double build_lim = 0.5 * (s->par.skin - sim->skin2);
-    int st = d2 == d2 && !foreign && sim->moved + d <= build_lim ? rescan(sim, sim->moved + d)
-                                                                 : rebuild(sim);
+    int st;
+    if (r.refresh == 2) { /* the new speeds, on the same candidates: nothing else moves */
+      st = osp_contact_repartition(s, sim->nl);
+      sim->reparts++;
+    } else {
+      /* a refresh in the middle of step `done`: rescan the candidates, or rebuild the list
+       * when the displacements since its build may have reached (skin - skin2)/2 */
+      const double d2 = r.d2, d = sqrt(d2);
+      const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
+      if (d2 == d2 && !foreign) sim->skin2 = next_skin2(sim, d, s->step + 1 - sim->scan_step);
+      const double build_lim = 0.5 * (s->par.skin - sim->skin2);
+      st = d2 == d2 && !foreign && sim->moved + d <= build_lim ? rescan(sim, sim->moved + d) : rebuild(sim);
+    }
     if (st == OSP_EUNSTABLE) {
       char why[512];
       snprintf(why, sizeof why, "%s", osp_error_message());

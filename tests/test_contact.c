@@ -173,6 +173,34 @@ static void test_candidates_exact(void **state)
           memcpy(f1 + n, s->fy, n * sizeof(double));
           memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
           if (memcmp(f0, f1, bytes)) fail_msg("%d threads, unequal split: the forces changed", teams[b]);
+          /* the same candidates dealt out again (no rescan) for the last thread fast now */
+          const int nt = nl->xnt;
+          long before = 0, after = 0;
+          for (int t = 0; t < nt; t++) before += nl->cn[t] - nl->cx[t];
+          const long repart0 = nl->nrepart;
+          for (int t = 0; t < nt; t++) nl->xw[t] = t == nt - 1 ? 3.0 : 1.0;
+          nl->xdirty = 1;
+          assert_int_equal(osp_contact_repartition(s, nl), OSP_OK);
+          assert_true(nl->nrepart == repart0 + 1);
+          const int m0 = nl->xsplit[1], ml = nl->xsplit[nt] - nl->xsplit[nt - 1];
+          if (!(ml > 2 * m0)) fail_msg("%d threads, speeds ..:1:3: %d and %d spheres on the first and last", nt, m0, ml);
+          for (int t = 0; t < nt; t++) {
+            after += nl->cn[t] - nl->cx[t];
+            const int s0 = nl->xsplit[t], s1 = nl->xsplit[t + 1];
+            for (int q = 0; q < nl->cn[t]; q++) {
+              const int ci = nl->ci[t][q], cj = nl->cj[t][q];
+              const int ok = q < nl->cx[t] ? ci < s0 && cj >= s0 && cj < s1 : ci >= s0 && ci < s1;
+              if (!ok) fail_msg("thread %d of %d, candidate %d (%d, %d) outside its range [%d, %d)", t, nt, q, ci, cj, s0, s1);
+              if (q > 0 && q != nl->cx[t] && ci < nl->ci[t][q - 1]) fail_msg("thread %d: candidates out of pair order", t);
+            }
+          }
+          assert_true(after == before); /* the same pairs */
+          for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN;
+          assert_int_equal(osp_contact_forces_cached(s, nl), OSP_OK);
+          memcpy(f1, s->fx, n * sizeof(double));
+          memcpy(f1 + n, s->fy, n * sizeof(double));
+          memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
+          if (memcmp(f0, f1, bytes)) fail_msg("%d threads, candidates dealt out again: the forces changed", nt);
           for (int t = 0; t < nl->xnt; t++) nl->xw[t] = 1.0;
           nl->xdirty = 1;
         }
@@ -185,6 +213,7 @@ static void test_candidates_exact(void **state)
   /* a rebuilt list: the old candidates are refused, not used */
   assert_int_equal(osp_neigh_build(nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
   assert_int_equal(osp_contact_forces_cached(s, nl), OSP_EINVAL);
+  assert_int_equal(osp_contact_repartition(s, nl), OSP_EINVAL);
   assert_int_equal(osp_contact_candidates(s, nl, -1.0), OSP_EINVAL);
   assert_int_equal(osp_contact_candidates(s, nl, 2.0 * nl->skin), OSP_EINVAL);
   free(f0);

@@ -6,6 +6,7 @@
 #include "ospack/pour.h"
 #include "ospack/real.h"
 #include "ospack/shape.h"
+#include "ospack/sim.h"
 
 #include <string.h>
 #ifdef _OPENMP
@@ -97,19 +98,33 @@ static void test_deterministic_across_threads(void **state)
   int st = osp_pour_run(&sh, &par, &c, &r1, &k1);
   if (st && st != OSP_EFAILED) fail_msg("pour failed: %s", osp_error_message());
   /* 3 and 5 threads on this machine's cores: threads fall behind each other at random, which
-   * the team's one barrier a step (two sets of rows) must survive */
+   * the team's one barrier a step (two sets of rows) must survive; then again with the
+   * balance looked at every 7 steps and any difference dealing the candidates out anew */
   const int teams[3] = {2, 3, 5};
-  for (int k = 0; k < 3; k++) {
-    omp_set_num_threads(teams[k]);
-    st = osp_pour_run(&sh, &par, &c, &r2, &k2);
-    if (st && st != OSP_EFAILED) fail_msg("pour failed on %d threads: %s", teams[k], osp_error_message());
-    assert_true(k1 && k2);
-    for (int i = 0; i < k1->sys->nsph; i++)
-      if (k1->sys->z[i] != k2->sys->z[i] || k1->sys->x[i] != k2->sys->x[i])
-        fail_msg("%d threads: sphere %d differs from the 1-thread pour", teams[k], i);
-    assert_true(r1.steps == r2.steps);
-    osp_sim_destroy(&k2);
-  }
+  const long every0 = osp_sim_repart_every;
+  const double tol0 = osp_sim_repart_tol;
+  long reparts = 0;
+  for (int pass = 0; pass < 2; pass++)
+    for (int k = 0; k < 3; k++) {
+      if (pass) {
+        osp_sim_repart_every = 7;
+        osp_sim_repart_tol = 0.0;
+      }
+      omp_set_num_threads(teams[k]);
+      st = osp_pour_run(&sh, &par, &c, &r2, &k2);
+      osp_sim_repart_every = every0;
+      osp_sim_repart_tol = tol0;
+      if (st && st != OSP_EFAILED) fail_msg("pour failed on %d threads: %s", teams[k], osp_error_message());
+      assert_true(k1 && k2);
+      for (int i = 0; i < k1->sys->nsph; i++)
+        if (k1->sys->z[i] != k2->sys->z[i] || k1->sys->x[i] != k2->sys->x[i])
+          fail_msg("%d threads%s: sphere %d differs from the 1-thread pour", teams[k],
+                   pass ? ", new splits every 7 steps" : "", i);
+      assert_true(r1.steps == r2.steps);
+      if (pass) reparts += k2->reparts;
+      osp_sim_destroy(&k2);
+    }
+  if (reparts == 0) fail_msg("no run stopped to deal the candidates out again");
   omp_set_num_threads(threads0);
   osp_par_min = saved;
   osp_sim_destroy(&k1);

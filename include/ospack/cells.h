@@ -70,6 +70,7 @@ typedef struct osp_neigh {
   long cbuild;        //!< the build they were scanned from
   int cuniform;       //!< every sphere had the same radius and mass at the scan
   long nscan;         //!< candidate scans so far (a simulation checks that the last was its own)
+  long nrepart;       //!< new thread splits of the same candidates (osp_contact_repartition)
   double *pk;         //!< [8 cap_pk] x y z r vx vy vz invm per sphere, one cache line (AVX-512 loop)
   int cap_pk;         //!< spheres allocated in pk
   double *pk2;        //!< [8 cap_pk] a second set of rows for a team of threads: steps alternate between

@@ -35,6 +35,12 @@ void osp_contact_forces_team(osp_system *sys, const osp_neigh *nl, int t, int te
  *  gathering from eight arrays; 0: the `omp simd` gathers (the tests compare the two). */
 extern int osp_contact_packed;
 
+/** Deal the current candidates out to the threads again for the speeds in nl->xw, when they
+ *  changed (nl->xdirty): the same pairs in the same pair order, so the forces stay the same to
+ *  the bit, without the rescan that would move the displacement reference.  OSP_EINVAL for
+ *  candidates older than the list. */
+int osp_contact_repartition(osp_system *sys, osp_neigh *nl);
+
 /** Fast pair forces from the list alone: the candidates with skin2 = 0, then their forces. */
 int osp_contact_forces(osp_system *sys, osp_neigh *nl);
 

@@ -62,13 +62,21 @@ typedef struct osp_sim {
   double moved;          //!< bound on any sphere's displacement from the list build to the last scan [m]
   long scans;            //!< candidate scans so far (each build makes one)
   long scan_id;          //!< nl->nscan after the last of them (another scan of nl: rebuild)
-  double *slot;          //!< [cap_slot] the step team's per-thread largest displacements
-  int cap_slot;          //!< threads allocated in slot
+  double *slot;          //!< [2 cap_slot] the step team's per-thread largest displacements, then its busy times, by parity
+  int cap_slot;          //!< entries of each half of slot (twice the threads)
   double *busy;          //!< [cap_slot] each team thread's time at work (barrier waits excluded) since the last rebalance [s]
   long busy_steps;       //!< team steps those times cover
+  long repart_every;     //!< team steps between looks at the threads' balance (osp_sim_repart_every)
+  double repart_tol;     //!< a look finding one thread slower per share than another by more than this (osp_sim_repart_tol) deals the candidates out again (osp_contact_repartition)
+  long reparts;          //!< runs that stopped for that
   double timer[OSP_T_COUNT];  //!< accumulated seconds
   long calls[OSP_T_COUNT];    //!< timer calls
 } osp_sim;
+
+/** Defaults of repart_every and repart_tol for the simulations created after they are set
+ *  (100 steps, 0.05; the tests look at the balance more often). */
+extern long osp_sim_repart_every;
+extern double osp_sim_repart_tol;
 
 /** Take ownership of sys, plan the grid, build the list and compute the first forces. */
 int osp_sim_create(osp_sim **sim, osp_system *sys);

@@ -180,7 +180,8 @@ static int unstable_report(const osp_sim *sim, const char *what)
 }
 
 /* pause instructions a thread spins at the team barrier before it yields its CPU between
- * looks (~30 us on Zen; a descheduled partner then gets the CPU back at once) */
+ * looks (~30 us on Zen; a descheduled partner then gets the CPU back at once); none when the
+ * team has more threads than the machine has CPUs */
 #ifndef OSP_BARRIER_SPIN
 #define OSP_BARRIER_SPIN 2000
 #endif
@@ -197,7 +198,7 @@ typedef struct team_barrier {
   atomic_int sense; //!< flips when the last one arrives
 } team_barrier;
 
-static void team_wait(team_barrier *b, int team, int *local)
+static void team_wait(team_barrier *b, int team, int *local, long spin)
 {
   const int sense = !*local;
   *local = sense;
@@ -207,7 +208,7 @@ static void team_wait(team_barrier *b, int team, int *local)
     return;
   }
   for (long k = 0; atomic_load_explicit(&b->sense, memory_order_acquire) != sense; k++) {
-    if (k < OSP_BARRIER_SPIN) OSP_PAUSE();
+    if (k < spin) OSP_PAUSE();
     else sched_yield();
   }
 }
@@ -272,6 +273,11 @@ static void run_team(team_run *r, int t, int team)
   const int one_barrier = rows1 != NULL;
   const int lead = t == 0;
   int sense = 0;
+  long spin = OSP_BARRIER_SPIN; /* more threads than CPUs: a spinning thread holds a CPU a
+                                 * working one needs, so yield at once */
+#ifdef _OPENMP
+  if (team > omp_get_num_procs()) spin = 0;
+#endif
   double *busy = team > 1 ? sim->busy + t : NULL, t_mark = osp_wtime();
   for (long k = 0; k < r->n; k++) {
     double *rows = (k & 1) && rows1 ? rows1 : rows0;
@@ -289,7 +295,7 @@ static void run_team(team_run *r, int t, int team)
       if (team > 1) {
         *busy += osp_wtime() - t_mark;
         slot[2 * team + t] = *busy;
-        team_wait(&r->bar, team, &sense);
+        team_wait(&r->bar, team, &sense, spin);
         t_mark = osp_wtime();
       }
       for (int u = 0; u < team; u++) /* every thread the same maximum, NaN included */
@@ -331,7 +337,7 @@ static void run_team(team_run *r, int t, int team)
       osp_rigid_reduce_kick_range(s, half, b0, b1);
       if (team > 1 && !one_barrier) {
         *busy += osp_wtime() - t_mark;
-        team_wait(&r->bar, team, &sense);
+        team_wait(&r->bar, team, &sense, spin);
         t_mark = osp_wtime();
       }
       if (lead) TIMER_STOP(sim, OSP_T_REDUCE);

@@ -308,7 +308,12 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
       const __m512d c[8] = {xi, yi, zi, SPH8(r), ui, vi, wi, SPH8(invm)};
       __m512d rw[8];
       transpose8(c, rw);
-      for (int k = 0; k < n; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
+      /* the full block with a constant count: GCC made the variable-count loop a call to
+       * memcpy (the rows are contiguous), through the stack and a vzeroupper */
+      if (n == 8)
+        for (int k = 0; k < 8; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
+      else
+        for (int k = 0; k < n; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
     }
 #undef BODY8
 #undef SPREAD
@@ -429,11 +434,8 @@ static void sums_range(osp_system *s, int b0, int b1)
  * then run over its spheres in their order, as in sums_range, bit for bit.  Returns the first
  * body it did not do (the rest, fewer than 8, or all when the bodies' sphere counts differ, go
  * to sums_range). */
-static int sums_avx512(osp_system *s, int b0, int b1)
+static inline int sums_avx512_n(osp_system *s, int b0, int b1, const int n)
 {
-  const int n = s->nmax;
-  /* every body of n spheres (nmax is the largest count, so the total says whether all are) */
-  if (n < 1 || n > 8 || s->nsph != s->nbody * n) return b0;
   __m512i idx[8][4];
   __mmask8 msk[8][4];
   for (int k = 0; k < n; k++)
@@ -488,6 +490,25 @@ static int sums_avx512(osp_system *s, int b0, int b1)
     _mm512_storeu_pd(s->TZ + b, tz);
   }
   return b;
+}
+
+/* n a constant in each copy: with a variable n GCC turned the n contiguous loads of each array
+ * into a call to memcpy (through the stack, after a vzeroupper), six a block of 8 bodies */
+static int sums_avx512(osp_system *s, int b0, int b1)
+{
+  const int n = s->nmax;
+  /* every body of n spheres (nmax is the largest count, so the total says whether all are) */
+  if (n < 1 || n > 8 || s->nsph != s->nbody * n) return b0;
+  switch (n) {
+  case 1: return sums_avx512_n(s, b0, b1, 1);
+  case 2: return sums_avx512_n(s, b0, b1, 2);
+  case 3: return sums_avx512_n(s, b0, b1, 3);
+  case 4: return sums_avx512_n(s, b0, b1, 4);
+  case 5: return sums_avx512_n(s, b0, b1, 5);
+  case 6: return sums_avx512_n(s, b0, b1, 6);
+  case 7: return sums_avx512_n(s, b0, b1, 7);
+  default: return sums_avx512_n(s, b0, b1, 8);
+  }
 }
 #endif
 

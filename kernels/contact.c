@@ -460,9 +460,15 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
   return OSP_OK;
 }
 
+/* The candidates (or their thread plan) were scanned from an older list, or for another system. */
+static int candidates_stale(const osp_system *s, const osp_neigh *nl)
+{
+  return nl->cbuild != nl->builds || nl->xbuild != nl->builds || nl->n != s->nsph;
+}
+
 int osp_contact_repartition(osp_system *s, osp_neigh *nl)
 {
-  if (nl->cbuild != nl->builds || nl->xbuild != nl->builds || nl->n != s->nsph)
+  if (candidates_stale(s, nl))
     return OSP_ERROR(OSP_EINVAL, "the candidates to deal out again are older than the neighbour "
                                  "list: scan them first (osp_contact_candidates)");
   const int nt = nl->xnt;
@@ -569,7 +575,7 @@ void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team
 
 int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
 {
-  if (nl->cbuild != nl->builds || nl->xbuild != nl->builds || nl->n != s->nsph)
+  if (candidates_stale(s, nl))
     return OSP_ERROR(OSP_EINVAL, "the pair loop's candidates are older than the neighbour list: "
                                  "scan them first (osp_contact_candidates)");
   const int nt = nl->xnt;

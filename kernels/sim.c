@@ -310,11 +310,12 @@ static void run_team(team_run *r, int t, int team)
     const int narrow = quiet >= 4 * OSP_SCAN_STEPS && next_skin2(sim, sqrt(d2), quiet) < 0.5 * sim->skin2;
     /* every so often, the busy times all threads see alike: one slower per share than
      * another beyond the tolerance stops the run to deal the candidates out again */
+    const int stale = sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow;
     const int repart = team > 1 && r->n - k > sim->repart_every && (k + 1) % sim->repart_every == 0 &&
                        imbalanced(sim, slot + 2 * team, team);
-    if (sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow || repart) { /* every thread takes the same branch */
+    if (stale || repart) { /* every thread takes the same branch */
       if (lead) {
-        r->refresh = repart && !(sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow) ? 2 : 1;
+        r->refresh = stale ? 1 : 2;
         r->d2 = d2;
         r->done = k;
         r->t_step = t_step;

@@ -37,7 +37,7 @@ static const char *const new_run_only[] = {
     "spheres",    "population", "seed",         "sigma0",     "volume",      "r-min",
     "overlap-max", "replicas-incumbent", "incumbent-every", "x0", "particles", "stiffness",
     "t-max",      "phi-points", "box-d",        "ke-threshold", "restitution", "dt-frac",
-    "check-every", "uh"};
+    "check-every", "uh", "bed-d", "insert"};
 
 /* "a,b,c" -> v[]; returns the count, or -1 (message printed) on a bad entry. */
 static int parse_list(const char *s, double *v, int cap)
@@ -95,7 +95,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
   long spheres = c.spheres, population = c.population, generations = c.generations, seed = 1;
   long replicas = c.replicas_incumbent, every = c.incumbent_every, threads = 0, uh = c.uh_maxevals;
   long particles = c.pour.particles, points = c.pour.phi_points, check = c.pour.check_every;
-  const char *out = NULL, *resume = NULL, *x0 = NULL;
+  const char *out = NULL, *resume = NULL, *x0 = NULL, *insert = "rain";
   int quiet = 0;
   cli_opt opts[] = {
       {"spheres", 'n', CLI_INT, &spheres, 1, OSP_OPT_MAX_SPHERES, "N", "most spheres per particle [5]", 0},
@@ -116,7 +116,12 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
       {"x0", 0, CLI_STRING, &x0, 1, 0, "LIST", "start point r0,r1,theta1,phi1,o1,... (r in r_max, angles in rad) [random]", 0},
       {"threads", 't', CLI_INT, &threads, 0, 1024, "T", "OpenMP threads, one pour each (0 = OMP_NUM_THREADS) [0]", 0},
       {"particles", 'N', CLI_INT, &particles, 1, 5000000, "P", "particles per pour [900]", 0},
-      {"stiffness", 0, CLI_REAL, &c.pour.stiffness, 1e-6, 1, "X", "scale Young's modulus by X [0.01]", 0},
+      {"bed-d", 0, CLI_REAL, &c.pour.bed_d, 0, 1e4, "H",
+       "instead of --particles: each candidate gets as many as make a bed H of its bounding "
+       "diameters tall at phi 0.65 [0]", 0},
+      {"insert", 0, CLI_STRING, &insert, 1, 0, "MODE", "rain or column (see ospack pour --help) [rain]", 0},
+      {"stiffness", 0, CLI_REAL, &c.pour.stiffness, 0, 1, "X",
+       "scale Young's modulus by X; 0: chosen per candidate, as ospack pour does [0]", 0},
       {"t-max", 0, CLI_REAL, &c.pour.t_max, 1e-4, 1000, "S", "simulated-time limit of a pour [s] [1.5]", 0},
       {"phi-points", 0, CLI_INT, &points, 1000, 1e10, "P", "Sobol points for phi [4000000]", 0},
       {"box-d", 0, CLI_REAL, &c.pour.box_d, 1, 1000, "X", "box side in volume-equivalent diameters [7.2]", 0},
@@ -169,6 +174,12 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
     c.incumbent_every = (int)every;
     c.uh_maxevals = (int)uh;
     c.pour.particles = (int)particles;
+    if (!strcmp(insert, "rain")) c.pour.insert = OSP_INSERT_RAIN;
+    else if (!strcmp(insert, "column")) c.pour.insert = OSP_INSERT_COLUMN;
+    else {
+      cli_error(CMD, "--insert '%s': rain or column", insert);
+      bad++;
+    }
     c.pour.phi_points = points;
     c.pour.check_every = (int)check;
     if (x0 && !resume) {

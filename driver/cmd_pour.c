@@ -49,7 +49,12 @@ static int write_initial(void *ctx, const osp_system *s)
 
 static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
 {
-  return json_pack("{s:I, s:f, s:f, s:f, s:[f,f,f], s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:s,"
+  json_t *o = json_pack("{s:f, s:s, s:f, s:f, s:f, s:f, s:i}", "stiffness", r->stiffness,
+                        "stiffness_by", osp_stiffness_by_names[r->stiffness_by], "v_design",
+                        r->v_design, "overlap_impact_expected", r->overlap_impact,
+                        "overlap_static_expected", r->overlap_static, "overlap_deepest",
+                        r->overlap_seen, "layers", r->layers);
+  json_t *p = json_pack("{s:I, s:f, s:f, s:f, s:[f,f,f], s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:s,"
                    " s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:I}",
                    "seed", (json_int_t)seed, "phi", r->phi.phi, "phi_err", r->phi.phi_err,
                    "phi_com", r->phi.phi_com, "phi_thirds", r->phi.third[0], r->phi.third[1],
@@ -62,6 +67,9 @@ static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
                    "wall_seconds", r->wall_seconds, "sphere_steps_per_second",
                    r->sphere_steps_per_second, "box", r->box, "neighbour_builds",
                    (json_int_t)r->neighbour_builds);
+  json_object_update(p, o);
+  json_decref(o);
+  return p;
 }
 
 static int write_profile(const osp_sim *sim, double d, const char *path)
@@ -136,9 +144,14 @@ int cmd_pour(int argc, char **argv)
   int K = (int)replicas;
   int outer = K > 1 ? (K < nthr ? K : nthr) : 1;
   if (!quiet && isatty(2) && outer == 1) cfg.progress = progress_line;
-  printf("ospack pour: %s (%d sphere%s), %d particles, %d replica%s, %d thread%s, E x %g\n", shape.name,
-         shape.n, shape.n > 1 ? "s" : "", cfg.particles, K, K > 1 ? "s" : "", nthr, nthr > 1 ? "s" : "",
-         cfg.stiffness);
+  cfg.particles = osp_pour_particles(&shape, &par, &cfg);
+  cfg.bed_d = 0.0;
+  char stiff[64];
+  if (cfg.stiffness > 0) snprintf(stiff, sizeof stiff, "E x %g", cfg.stiffness);
+  else snprintf(stiff, sizeof stiff, "E chosen per pour");
+  printf("ospack pour: %s (%d sphere%s), %d particles, %d replica%s, %d thread%s, %s insertion, %s\n",
+         shape.name, shape.n, shape.n > 1 ? "s" : "", cfg.particles, K, K > 1 ? "s" : "", nthr,
+         nthr > 1 ? "s" : "", cfg.insert == OSP_INSERT_RAIN ? "rain" : "column", stiff);
   fflush(stdout);
   osp_pour_result *res = calloc((size_t)K, sizeof *res);
   int *status = calloc((size_t)K, sizeof *status);
@@ -169,8 +182,15 @@ int cmd_pour(int argc, char **argv)
       failed++;
     }
   int rc = 0;
-  if (failed) rc = 1;
-  else {
+  if (failed) {
+    rc = 1;
+    /* a packing that was poured but could not be measured is still written */
+    if (dump && keep && !res[0].phi_measured) {
+      if (osp_pour_write_dump(keep, dump)) cli_error(CMD, "%s", osp_error_message());
+      else fprintf(stderr, "ospack pour: phi was not measured; the packing of seed %lld is in '%s'\n",
+                   (long long)seed, dump);
+    }
+  } else {
     double sum = 0, sum2 = 0, sc = 0, sc2 = 0, wall = 0, sps = 0;
     for (int k = 0; k < K; k++) {
       sum += res[k].phi.phi;
@@ -189,6 +209,10 @@ int cmd_pour(int argc, char **argv)
              (long long)(seed + k), r->phi.phi, r->phi.phi_com, r->phi.third[0], r->phi.third[1],
              r->phi.third[2], r->steps, r->sim_time, r->settled ? "settled" : "t_max", r->wall_seconds,
              r->sphere_steps_per_second);
+      printf("            E x %.4g (%s: expected overlaps %.3f impact at %.2f m/s, %.3f static, of the "
+             "smallest radius; deepest seen %.3f), %d layer%s, dt %.3e s\n",
+             r->stiffness, osp_stiffness_by_names[r->stiffness_by], r->overlap_impact, r->v_design,
+             r->overlap_static, r->overlap_seen, r->layers, r->layers > 1 ? "s" : "", r->dt);
     }
     printf("phi = %.4f +- %.4f (%s)   phi_com = %.4f +- %.4f   slab %.2f-%.2f mm, d = %.3f mm\n",
            mean, err, K > 1 ? "standard error over replicas" : "integration bound", mc, errc,
@@ -204,7 +228,7 @@ int cmd_pour(int argc, char **argv)
                             "spheres", res[0].spheres, "steps", (json_int_t)res[0].steps,
                             "settled", res[0].settled, "wall_seconds", wall,
                             "sphere_steps_per_second", sps / K, "replicas", K, "threads", nthr,
-                            "stiffness", cfg.stiffness, "E", par.E * cfg.stiffness, "restitution", par.e,
+                            "stiffness", res[0].stiffness, "E", par.E * res[0].stiffness, "restitution", par.e,
                             "alpha", res[0].alpha,
                             "dt", res[0].dt, "box", res[0].box, "compiler", OSP_COMPILER, "flags",
                             OSP_BUILD_FLAGS, "runs", reps);

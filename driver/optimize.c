@@ -51,7 +51,9 @@
 #endif
 
 #define CK_MAGIC "ospack-optimize-checkpoint"
-#define CK_VERSION 2 /* 2: uh_maxevals; version 1 files are read as uh off */
+#define CK_VERSION 3 /* 2: uh_maxevals; version 1 files are read as uh off.  3: the insertion,
+                          * bed and stiffness rules; older files are read as the column pour
+                          * with the stiffness they give */
 #define CK_END "optimizer-end"
 #define CK_MAX_BYTES ((size_t)1 << 30)
 #define NCOL 10 /* history columns */
@@ -295,8 +297,10 @@ int osp_opt_check(const osp_opt_config *c)
   if (c->incumbent_every < 1) PROBLEM("incumbent_every = %d is not positive", c->incumbent_every);
   if (c->pour.particles < 1) PROBLEM("particles = %d is not positive", c->pour.particles);
   else if (c->pour.particles > 5000000) PROBLEM("particles = %d is more than 5000000", c->pour.particles);
-  if (!(c->pour.stiffness > 0 && c->pour.stiffness <= 1))
-    PROBLEM("stiffness = %g not in (0, 1]", c->pour.stiffness);
+  if (!(c->pour.stiffness >= 0 && c->pour.stiffness <= 1))
+    PROBLEM("stiffness = %g not in [0, 1] (0: chosen per pour)", c->pour.stiffness);
+  if (c->pour.insert != OSP_INSERT_RAIN && c->pour.insert != OSP_INSERT_COLUMN)
+    PROBLEM("insert = %d is neither rain (0) nor column (1)", c->pour.insert);
   /* the pour and material settings within the ranges of the command line (a checkpoint holds
    * them all: check_every = 0 would hang every pour, a NaN modulus fail it) */
 #define RANGE(name, v, lo, hi)                                                                 \
@@ -326,6 +330,13 @@ int osp_opt_check(const osp_opt_config *c)
   RANGE("max_overlap", pc->max_overlap, 1e-4, 1);
   RANGE("phi_points", pc->phi_points, 1000, 1e10);
   RANGE("use_ref", pc->use_ref, 0, 1);
+  RANGE("bed_d", pc->bed_d, 0, 1e4);
+  RANGE("phi_bed_guess", pc->phi_bed_guess, 0.05, 1);
+  RANGE("layer_d", pc->layer_d, 1, 1e5);
+  RANGE("land_ke", pc->land_ke, 1e-9, 1e3);
+  RANGE("stiffness_min", pc->stiffness_min, 1e-6, 1);
+  RANGE("overlap_impact", pc->overlap_impact, 1e-4, 0.5);
+  RANGE("overlap_static", pc->overlap_static, 1e-4, 0.5);
 #undef RANGE
   if (c->has_x0 && c->spheres >= 1 && c->spheres <= OSP_OPT_MAX_SPHERES) {
     double u[OSP_OPT_MAX_PARAMS], p[OSP_OPT_MAX_PARAMS];
@@ -491,6 +502,14 @@ static int write_checkpoint(osp_opt *o)
   osp_rec_put_1l(w, "phi_points", pc->phi_points);
   osp_rec_put_1l(w, "use_ref", pc->use_ref);
   osp_rec_put_1l(w, "uh_maxevals", c->uh_maxevals);
+  osp_rec_put_1l(w, "insert", pc->insert);
+  osp_rec_put_1d(w, "bed_d", pc->bed_d);
+  osp_rec_put_1d(w, "phi_bed_guess", pc->phi_bed_guess);
+  osp_rec_put_1d(w, "layer_d", pc->layer_d);
+  osp_rec_put_1d(w, "land_ke", pc->land_ke);
+  osp_rec_put_1d(w, "stiffness_min", pc->stiffness_min);
+  osp_rec_put_1d(w, "overlap_impact", pc->overlap_impact);
+  osp_rec_put_1d(w, "overlap_static", pc->overlap_static);
   osp_rec_put_1d(w, "wall", o->wall_before + (osp_wtime() - o->t_open));
   osp_rec_put_1l(w, "nrow", o->nrow);
   osp_rec_put_d(w, "rows", o->rows, o->nrow * NCOL);
@@ -633,6 +652,12 @@ static void log_config(osp_opt *o)
            c->pour.particles, c->pour.box, c->pour.box_d, c->pour.stiffness, c->pour.t_max,
            c->pour.ke_threshold, c->pour.phi_points, c->par.E, c->par.nu, c->par.rho, c->par.e,
            c->par.dt_frac);
+  log_line(o, "pour: %s insertion (layers of at most %g d_volume), bed %s%g d_bounding, stiffness %s "
+              "(at least %g, impact overlap at most %g, static %g of the smallest radius)",
+           c->pour.insert == OSP_INSERT_RAIN ? "rain" : "column", c->pour.layer_d,
+           c->pour.bed_d > 0 ? "" : "from the particle count, not ", c->pour.bed_d,
+           c->pour.stiffness > 0 ? "as given" : "chosen per candidate", c->pour.stiffness_min,
+           c->pour.overlap_impact, c->pour.overlap_static);
   log_line(o, "execution: %d thread(s) x %d rank(s)", threads, o->size);
   if (c->has_x0) {
     char line[8192];
@@ -748,6 +773,18 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
   pc->phi_points = osp_rec_get_1l(r, "phi_points");
   pc->use_ref = (int)osp_rec_get_1l(r, "use_ref");
   c->uh_maxevals = version >= 2 ? (int)osp_rec_get_1l(r, "uh_maxevals") : 0;
+  if (version >= 3) {
+    pc->insert = (int)osp_rec_get_1l(r, "insert");
+    pc->bed_d = osp_rec_get_1d(r, "bed_d");
+    pc->phi_bed_guess = osp_rec_get_1d(r, "phi_bed_guess");
+    pc->layer_d = osp_rec_get_1d(r, "layer_d");
+    pc->land_ke = osp_rec_get_1d(r, "land_ke");
+    pc->stiffness_min = osp_rec_get_1d(r, "stiffness_min");
+    pc->overlap_impact = osp_rec_get_1d(r, "overlap_impact");
+    pc->overlap_static = osp_rec_get_1d(r, "overlap_static");
+  } else {
+    pc->insert = OSP_INSERT_COLUMN; /* the pour of the build that wrote it */
+  }
   o->wall_before = osp_rec_get_1d(r, "wall");
   long nrow = osp_rec_get_1l(r, "nrow");
   if (r->bad) return OSP_ERROR(OSP_EFORMAT, "'%s': bad or missing record '%s'", path, r->key);

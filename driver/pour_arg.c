@@ -13,6 +13,7 @@ void pour_arg_defaults(pour_arg *pa)
   pa->check = pa->cfg.check_every;
   pa->points = pa->cfg.phi_points;
   pa->sort_every = pa->par.sort_every;
+  pa->insert = "rain";
 }
 
 void pour_arg_options(pour_arg *pa, cli_opt *o)
@@ -21,6 +22,15 @@ void pour_arg_options(pour_arg *pa, cli_opt *o)
   osp_pour_config *cfg = &pa->cfg;
   const cli_opt t[POUR_ARG_NOPTS] = {
       {"particles", 'N', CLI_INT, &pa->particles, 1, 5000000, "N", "number of particles [900]", 0},
+      {"bed-d", 0, CLI_REAL, &cfg->bed_d, 0, 1e4, "H",
+       "instead of --particles: as many as make a bed H bounding diameters tall at phi 0.65 [0]", 0},
+      {"insert", 0, CLI_STRING, &pa->insert, 1, 0, "MODE",
+       "rain: layers of at most --layer-d, each once the bed has landed; column: one column of all "
+       "[rain]", 0},
+      {"layer-d", 0, CLI_REAL, &cfg->layer_d, 1, 1e5, "X",
+       "rain: layer height at most X volume-equivalent diameters [40]", 0},
+      {"land-ke", 0, CLI_REAL, &cfg->land_ke, 1e-9, 1e3, "X",
+       "rain: next layer when KE/particle < X m g d [0.01]", 0},
       {"seed", 's', CLI_INT, &pa->seed, 0, 9.2e18, "S", "seed (of the first replica) [1]", 0},
       {"box", 0, CLI_REAL, &cfg->box, 0, 10, "M",
        "lateral box side [m] (0 = --box-d x d_volume) [0]", 0},
@@ -28,8 +38,15 @@ void pour_arg_options(pour_arg *pa, cli_opt *o)
        "box side in volume-equivalent diameters [7.2]", 0},
       {"cylinder", 0, CLI_REAL, &par->cyl_R, 0, 10, "R",
        "pour into a cylinder of inner radius R [m] instead", 0},
-      {"stiffness", 0, CLI_REAL, &cfg->stiffness, 1e-6, 1, "X", "scale Young's modulus by X [0.01]",
-       0},
+      {"stiffness", 0, CLI_REAL, &cfg->stiffness, 0, 1, "X",
+       "scale Young's modulus by X; 0: the smallest >= --stiffness-min that keeps the expected "
+       "impact and static overlaps below their targets [0]", 0},
+      {"stiffness-min", 0, CLI_REAL, &cfg->stiffness_min, 1e-6, 1, "X",
+       "chosen stiffness: at least X [0.01]", 0},
+      {"overlap-impact", 0, CLI_REAL, &cfg->overlap_impact, 1e-4, 0.5, "X",
+       "chosen stiffness: expected impact overlap at most X smallest radii [0.09]", 0},
+      {"overlap-static", 0, CLI_REAL, &cfg->overlap_static, 1e-4, 0.5, "X",
+       "chosen stiffness: expected static overlap at the bottom at most X smallest radii [0.02]", 0},
       {"youngs-modulus", 'E', CLI_REAL, &par->E, 1e3, 1e13, "PA", "Young's modulus [1.3e9]", 0},
       {"poisson", 0, CLI_REAL, &par->nu, -0.99, 0.499, "NU", "Poisson ratio [0.35]", 0},
       {"density", 0, CLI_REAL, &par->rho, 1, 1e5, "RHO", "density [kg/m^3] [1180]", 0},
@@ -59,6 +76,16 @@ int pour_arg_finish(const char *cmd, pour_arg *pa)
   int bad = 0;
   if (pa->par.cyl_R > 0 && pa->cfg.box > 0) {
     cli_error(cmd, "--cylinder and --box exclude each other");
+    bad++;
+  }
+  if (!strcmp(pa->insert, "rain")) pa->cfg.insert = OSP_INSERT_RAIN;
+  else if (!strcmp(pa->insert, "column")) pa->cfg.insert = OSP_INSERT_COLUMN;
+  else {
+    cli_error(cmd, "--insert '%s': rain or column", pa->insert);
+    bad++;
+  }
+  if (pa->cfg.bed_d > 0 && pa->particles != pa->cfg.particles) {
+    cli_error(cmd, "--bed-d and --particles exclude each other");
     bad++;
   }
   pa->cfg.particles = (int)pa->particles;

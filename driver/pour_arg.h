@@ -17,11 +17,12 @@ typedef struct pour_arg {
   long points;         //!< --phi-points
   long sort_every;     //!< --sort-every
   int ref;             //!< --reference-kernel
+  const char *insert;  //!< --insert rain|column
 } pour_arg;
 
 void pour_arg_defaults(pour_arg *pa);
 
-#define POUR_ARG_NOPTS 20
+#define POUR_ARG_NOPTS 27
 
 /** Write the POUR_ARG_NOPTS options into opts[0..POUR_ARG_NOPTS). */
 void pour_arg_options(pour_arg *pa, cli_opt *opts);

@@ -72,6 +72,51 @@ int osp_hertz_restitution(double alpha, int clamp, double *e, double *s_contact)
   return status;
 }
 
+int osp_hertz_peak_overlap(double alpha, double *x_peak)
+{
+  if (!(alpha >= 0.0) || !isfinite(alpha))
+    return OSP_ERROR(OSP_EINVAL, "damping coefficient %g must be finite and >= 0", alpha);
+  ode_par par = {alpha, 1};
+  gsl_odeiv2_system sys = {collision_rhs, NULL, 2, &par};
+  const double h = 1e-3;
+  gsl_odeiv2_driver *drv = gsl_odeiv2_driver_alloc_y_new(&sys, gsl_odeiv2_step_rk8pd, 1e-6, 1e-13, 1e-13);
+  if (!drv) return OSP_ERROR(OSP_ENOMEM, "cannot allocate the ODE driver");
+  double s = 0.0, y[2] = {0.0, 1.0};
+  /* march until the approach speed x' changes sign, then bisect that step for x' = 0 */
+  for (int k = 0; k < 100000; k++) {
+    double s0 = s, y0[2] = {y[0], y[1]};
+    if (gsl_odeiv2_driver_apply(drv, &s, s + h, y) != GSL_SUCCESS) break;
+    if (y[1] < 0.0) {
+      double lo = 0.0, hi = h, xm = y0[0];
+      for (int it = 0; it < 60; it++) {
+        double mid = 0.5 * (lo + hi), ym[2] = {y0[0], y0[1]}, sm = s0;
+        gsl_odeiv2_driver_reset(drv);
+        gsl_odeiv2_driver_apply(drv, &sm, s0 + mid, ym);
+        if (ym[1] < 0.0) hi = mid;
+        else lo = mid;
+        xm = ym[0];
+      }
+      gsl_odeiv2_driver_free(drv);
+      *x_peak = xm;
+      return OSP_OK;
+    }
+  }
+  gsl_odeiv2_driver_free(drv);
+  return OSP_ERROR(OSP_EFAILED, "collision ODE did not reach its turning point (alpha = %g)", alpha);
+}
+
+double osp_hertz_impact_overlap(double m_star, double R_star, double E_star, double x_peak, double v)
+{
+  double kn = (4.0 / 3.0) * E_star * sqrt(R_star);
+  return x_peak * pow(m_star * v * v / kn, 0.4);
+}
+
+double osp_hertz_static_overlap(double force, double R_star, double E_star)
+{
+  double kn = (4.0 / 3.0) * E_star * sqrt(R_star);
+  return pow(force / kn, 2.0 / 3.0);
+}
+
 int osp_hertz_alpha(double e, double *alpha)
 {
   if (!(e > 0.0 && e <= 1.0))

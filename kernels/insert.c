@@ -72,13 +72,13 @@ static int overlaps(const grid *g, const osp_system *s, double x, double y, doub
   return 0;
 }
 
-int osp_insert_column(osp_system *s, double volume, double z_bottom, double phi_column,
-                      uint64_t seed, double *z_top)
+int osp_insert_layer(osp_system *s, int b0, int b1, double z_bottom, double H, osp_rng *rng,
+                     double *z_top)
 {
-  if (!(phi_column > 0.0 && phi_column < 0.5))
-    return OSP_ERROR(OSP_ERANGE, "column packing fraction %g must be in (0, 0.5)", phi_column);
-  double area = s->periodic ? s->lx * s->ly : OSP_PI * s->cyl_R * s->cyl_R;
-  double H = s->nbody * volume / (phi_column * area);
+  if (!(b0 >= 0 && b1 > b0 && b1 <= s->nbody))
+    return OSP_ERROR(OSP_EINVAL, "bodies [%d, %d) are not in the system of %d", b0, b1, s->nbody);
+  if (!(H > 0.0) || !isfinite(H) || !isfinite(z_bottom))
+    return OSP_ERROR(OSP_ERANGE, "insertion layer of height %g m at %g m", H, z_bottom);
   double rin = s->cyl_R - s->bound_r; /* centres of mass inside this disc */
   if (!s->periodic && !(rin > 0))
     return OSP_ERROR(OSP_ERANGE, "cylinder radius %g m is smaller than the particle", s->cyl_R);
@@ -90,45 +90,52 @@ int osp_insert_column(osp_system *s, double volume, double z_bottom, double phi_
   double zspan = H + 2.0 * s->bound_r + 2.0 * edge;
   g.nz = (int)fmax(1.0, ceil(zspan / edge));
   if ((double)g.nx * g.ny * g.nz > 5e8)
-    return OSP_ERROR(OSP_ERANGE, "insertion column of %.3g m needs too many cells", H);
+    return OSP_ERROR(OSP_ERANGE, "insertion layer of %.3g m needs too many cells", H);
   g.cx = s->lx / g.nx;
   g.cy = s->ly / g.ny;
   g.cz = edge;
   size_t ncell = (size_t)g.nx * g.ny * g.nz;
+  int nsph = s->first[b1 - 1] + s->count[b1 - 1];
   g.head = malloc(ncell * sizeof *g.head);
-  g.next = malloc((size_t)s->nsph * sizeof *g.next);
+  g.next = malloc((size_t)nsph * sizeof *g.next);
   if (!g.head || !g.next) {
     free(g.head);
     free(g.next);
     return OSP_ERROR(OSP_ENOMEM, "out of memory for the insertion grid");
   }
   for (size_t c = 0; c < ncell; c++) g.head[c] = -1;
-  osp_rng rng;
-  osp_rng_seed(&rng, seed);
-  long tries = 0, max_tries = 1000L * s->nbody + 10000;
+  /* the spheres already placed that reach into the layer (a new sphere's lowest point is at
+   * least z_bottom - bound_r) */
+  for (int i = 0; i < s->first[b0]; i++)
+    if (s->z[i] + s->r[i] > z_bottom - s->bound_r) {
+      int ix, iy, iz, c = cell_index(&g, s, s->x[i], s->y[i], s->z[i], &ix, &iy, &iz);
+      g.next[i] = g.head[c];
+      g.head[c] = i;
+    }
+  long tries = 0, max_tries = 1000L * (b1 - b0) + 10000;
   double top = -INFINITY;
   int status = OSP_OK;
-  for (int b = 0; b < s->nbody && status == OSP_OK; b++) {
+  for (int b = b0; b < b1 && status == OSP_OK; b++) {
     for (;;) {
       if (++tries > max_tries) {
         status = OSP_ERROR(OSP_EFAILED,
                            "could not insert body %d of %d after %ld tries: the column is "
                            "too dense (lower the column packing fraction)",
-                           b + 1, s->nbody, max_tries);
+                           b - b0 + 1, b1 - b0, max_tries);
         break;
       }
-      double X, Y, Z = z_bottom + H * osp_rng_uniform(&rng);
+      double X, Y, Z = z_bottom + H * osp_rng_uniform(rng);
       if (s->periodic) {
-        X = s->lx * osp_rng_uniform(&rng);
-        Y = s->ly * osp_rng_uniform(&rng);
+        X = s->lx * osp_rng_uniform(rng);
+        Y = s->ly * osp_rng_uniform(rng);
       } else {
-        double rr = rin * sqrt(osp_rng_uniform(&rng)), ph = 2.0 * OSP_PI * osp_rng_uniform(&rng);
+        double rr = rin * sqrt(osp_rng_uniform(rng)), ph = 2.0 * OSP_PI * osp_rng_uniform(rng);
         X = s->cyl_R + rr * cos(ph);
         Y = s->cyl_R + rr * sin(ph);
       }
       double q[4], nq = 0.0;
       for (int k = 0; k < 4; k++) {
-        q[k] = osp_rng_normal(&rng);
+        q[k] = osp_rng_normal(rng);
         nq += q[k] * q[k];
       }
       nq = 1.0 / sqrt(nq);
@@ -152,6 +159,8 @@ int osp_insert_column(osp_system *s, double volume, double z_bottom, double phi_
       s->q1[b] = q[1] * nq;
       s->q2[b] = q[2] * nq;
       s->q3[b] = q[3] * nq;
+      s->VX[b] = s->VY[b] = s->VZ[b] = 0.0;
+      s->Lb1[b] = s->Lb2[b] = s->Lb3[b] = 0.0;
       for (int i = i0; i < i0 + s->count[b]; i++) {
         int ix, iy, iz, c = cell_index(&g, s, s->x[i], s->y[i], s->z[i], &ix, &iy, &iz);
         g.next[i] = g.head[c];
@@ -165,4 +174,21 @@ int osp_insert_column(osp_system *s, double volume, double z_bottom, double phi_
   free(g.next);
   if (status == OSP_OK && z_top) *z_top = top;
   return status;
+}
+
+double osp_insert_height(const osp_system *s, int nbody, double volume, double phi_column)
+{
+  double area = s->periodic ? s->lx * s->ly : OSP_PI * s->cyl_R * s->cyl_R;
+  return nbody * volume / (phi_column * area);
+}
+
+int osp_insert_column(osp_system *s, double volume, double z_bottom, double phi_column,
+                      uint64_t seed, double *z_top)
+{
+  if (!(phi_column > 0.0 && phi_column < 0.5))
+    return OSP_ERROR(OSP_ERANGE, "column packing fraction %g must be in (0, 0.5)", phi_column);
+  osp_rng rng;
+  osp_rng_seed(&rng, seed);
+  return osp_insert_layer(s, 0, s->nbody, z_bottom, osp_insert_height(s, s->nbody, volume, phi_column),
+                          &rng, z_top);
 }

@@ -4,16 +4,25 @@
 #include "ospack/error.h"
 #include "ospack/fileio.h"
 #include "ospack/insert.h"
+#include "ospack/real.h"
+#include "ospack/rng.h"
 #include "ospack/timer.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
+const char *const osp_stiffness_by_names[] = {"given", "floor", "impact", "static load", "real E"};
+
 void osp_pour_defaults(osp_pour_config *c)
 {
   memset(c, 0, sizeof *c);
   c->particles = 900;
+  c->bed_d = 0.0;
+  c->phi_bed_guess = 0.65;
+  c->insert = OSP_INSERT_RAIN;
+  c->layer_d = 40.0;
+  c->land_ke = 1e-2;
   c->seed = 1;
   c->box = 0.0;
   c->box_d = 7.2;
@@ -22,7 +31,10 @@ void osp_pour_defaults(osp_pour_config *c)
   c->t_max = 1.5;
   c->check_every = 500;
   c->max_overlap = 0.1;
-  c->stiffness = 0.01;
+  c->stiffness = 0.0;
+  c->stiffness_min = 0.01;
+  c->overlap_impact = 0.09;
+  c->overlap_static = 0.02;
   c->phi_points = 4000000;
 }
 
@@ -40,58 +52,188 @@ static double potential_energy(const osp_system *s)
   return pe;
 }
 
+static double box_side(const osp_shape *shape, const osp_params *par, const osp_pour_config *cfg)
+{
+  if (par->cyl_R > 0) return 2.0 * par->cyl_R;
+  return cfg->box > 0 ? cfg->box : cfg->box_d * shape->d_volume;
+}
+
+static double floor_area(const osp_params *par, double box)
+{
+  return par->cyl_R > 0 ? OSP_PI * par->cyl_R * par->cyl_R : box * box;
+}
+
+int osp_pour_particles(const osp_shape *shape, const osp_params *par, const osp_pour_config *cfg)
+{
+  if (!(cfg->bed_d > 0)) return cfg->particles;
+  double n = cfg->phi_bed_guess * floor_area(par, box_side(shape, par, cfg)) * cfg->bed_d *
+             shape->d_bounding / shape->volume;
+  return n < 1 ? 1 : (n > 5e6 ? 5000000 : (int)ceil(n));
+}
+
+/* The stiffness (2. of pour.h) for a pour of n bodies of mass m at design speed v. */
+static void choose_stiffness(const osp_shape *shape, const osp_params *par,
+                             const osp_pour_config *cfg, double alpha, int n, double area,
+                             double v, osp_pour_result *res)
+{
+  double rmin = INFINITY;
+  for (int k = 0; k < shape->n; k++) rmin = fmin(rmin, shape->r[k]);
+  double m = par->rho * shape->volume;
+  double x_peak = 1.0934; /* undamped, if the ODE should fail: deeper, so safe */
+  osp_hertz_peak_overlap(alpha, &x_peak);
+  double Es1 = par->E / (2.0 * (1.0 - par->nu * par->nu));
+  double load = par->rho * par->g * n * shape->volume / area * shape->d_volume * shape->d_volume;
+  /* overlaps / rmin at the real E; they scale as s^-2/5 and s^-2/3 */
+  double imp1 = osp_hertz_impact_overlap(m, rmin, Es1, x_peak, v) / rmin;
+  double st1 = osp_hertz_static_overlap(load, 0.5 * rmin, Es1) / rmin;
+  double s;
+  if (cfg->stiffness > 0) {
+    s = cfg->stiffness;
+    res->stiffness_by = OSP_STIFF_GIVEN;
+  } else {
+    double s_imp = pow(imp1 / cfg->overlap_impact, 2.5);
+    double s_st = pow(st1 / cfg->overlap_static, 1.5);
+    s = cfg->stiffness_min;
+    res->stiffness_by = OSP_STIFF_FLOOR;
+    if (s_imp > s) {
+      s = s_imp;
+      res->stiffness_by = OSP_STIFF_IMPACT;
+    }
+    if (s_st > s) {
+      s = s_st;
+      res->stiffness_by = OSP_STIFF_STATIC;
+    }
+    if (s > 1.0) {
+      s = 1.0;
+      res->stiffness_by = OSP_STIFF_REAL;
+    }
+  }
+  res->stiffness = s;
+  res->v_design = v;
+  res->overlap_impact = imp1 * pow(s, -0.4);
+  res->overlap_static = st1 * pow(s, -2.0 / 3.0);
+}
+
+/* Layer sizes of the rain: the fewest layers of at most layer_d d_volume at phi_column, the
+ * bodies dealt out evenly (the first ones one more). */
+static int rain_layers(const osp_pour_config *cfg, const osp_shape *shape, double area, int n)
+{
+  if (cfg->insert == OSP_INSERT_COLUMN) return 1;
+  double per = floor(cfg->phi_column * area * cfg->layer_d * shape->d_volume / shape->volume);
+  if (per < 1) per = 1;
+  double L = ceil(n / per);
+  return L < 1 ? 1 : (L > n ? n : (int)L);
+}
+
+static int layer_end(int n, int layers, int k) /* bodies of layers 0..k */
+{
+  int base = n / layers, extra = n % layers;
+  return (k + 1) * base + (k + 1 < extra ? k + 1 : extra);
+}
+
+/* Insert layer k (bodies [b0, b1)) above the bed of bodies [0, b0), activating them. */
+static int insert_layer(osp_system *s, const osp_shape *shape, const osp_pour_config *cfg,
+                        int b0, int b1, osp_rng *rng, double *bed_top, double *z_top)
+{
+  double gap = s->bound_r + 2.0 * s->rmax;
+  *bed_top = b0 > 0 ? bed_height(s) : 0.0;
+  s->nbody = b1;
+  s->nsph = s->first[b1 - 1] + s->count[b1 - 1];
+  double H = osp_insert_height(s, b1 - b0, shape->volume, cfg->phi_column);
+  return osp_insert_layer(s, b0, b1, *bed_top + gap, H, rng, z_top);
+}
+
+static void add_timers(osp_pour_result *res, const osp_sim *sim)
+{
+  for (int t = 0; t < OSP_T_COUNT; t++) res->timers[t] += sim->timer[t];
+  res->neighbour_builds += sim->nl->builds;
+}
+
 int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pour_config *cfg,
                  osp_pour_result *res, osp_sim **keep)
 {
   double wall0 = osp_wtime();
   memset(res, 0, sizeof *res);
   if (keep) *keep = NULL;
-  if (cfg->particles < 1) return OSP_ERROR(OSP_ERANGE, "need at least one particle");
-  if (!(cfg->stiffness > 0 && cfg->stiffness <= 1))
-    return OSP_ERROR(OSP_ERANGE, "stiffness scale %g must be in (0, 1]", cfg->stiffness);
+  int n = osp_pour_particles(shape, par_in, cfg);
+  if (n < 1) return OSP_ERROR(OSP_ERANGE, "need at least one particle");
+  if (!(cfg->stiffness >= 0 && cfg->stiffness <= 1))
+    return OSP_ERROR(OSP_ERANGE, "stiffness scale %g must be in (0, 1] (0: chosen)", cfg->stiffness);
+  if (cfg->stiffness == 0 &&
+      !(cfg->stiffness_min > 0 && cfg->stiffness_min <= 1 && cfg->overlap_impact > 0 &&
+        cfg->overlap_static > 0))
+    return OSP_ERROR(OSP_ERANGE, "the stiffness rule needs a floor in (0, 1] and overlap targets > 0");
+  if (cfg->insert != OSP_INSERT_RAIN && cfg->insert != OSP_INSERT_COLUMN)
+    return OSP_ERROR(OSP_EINVAL, "unknown insertion mode %d", cfg->insert);
+  if (cfg->insert == OSP_INSERT_RAIN && !(cfg->layer_d > 0 && cfg->land_ke > 0))
+    return OSP_ERROR(OSP_ERANGE, "rain needs a layer height and a landing threshold > 0");
+  if (!(cfg->phi_column > 0.0 && cfg->phi_column < 0.5))
+    return OSP_ERROR(OSP_ERANGE, "column packing fraction %g must be in (0, 0.5)", cfg->phi_column);
   osp_params par = *par_in;
-  par.E *= cfg->stiffness;
   double d = shape->d_bounding;
-  double box = cfg->box > 0 ? cfg->box : cfg->box_d * shape->d_volume;
-  if (par.cyl_R > 0) box = 2.0 * par.cyl_R;
+  double box = box_side(shape, par_in, cfg);
+  double area = floor_area(par_in, box);
+  double s0 = cfg->stiffness > 0 ? cfg->stiffness : cfg->stiffness_min;
+  par.E = par_in->E * s0;
   osp_system *s = NULL;
-  OSP_TRY(osp_system_create(&s, shape, cfg->particles, box, box, &par));
-  double ztop;
-  double z_bottom = s->bound_r + 2.0 * s->rmax;
-  int st = osp_insert_column(s, shape->volume, z_bottom, cfg->phi_column, cfg->seed, &ztop);
+  OSP_TRY(osp_system_create(&s, shape, n, box, box, &par));
+  int layers = rain_layers(cfg, shape, area, n);
+  osp_rng rng;
+  osp_rng_seed(&rng, cfg->seed);
+  double bed_top, ztop;
+  int st = insert_layer(s, shape, cfg, 0, layer_end(n, layers, 0), &rng, &bed_top, &ztop);
   if (st) {
     osp_system_destroy(&s);
     return st;
   }
-  /* time step from the contact time at the largest impact speed */
+  /* the stiffness for the fall of the first layer's top at most (the same for every seed), the
+   * time step for its actual fall */
   double m = s->mass[0];
+  double z_most = s->bound_r + 2.0 * s->rmax +
+                  osp_insert_height(s, s->nbody, shape->volume, cfg->phi_column) + s->bound_r;
+  double v_most = par.v_impact > 0 ? par.v_impact : sqrt(2.0 * par.g * z_most);
   double v = par.v_impact > 0 ? par.v_impact : sqrt(2.0 * par.g * ztop);
   if (!(v > 0)) v = 1.0;
+  if (!(v_most > 0)) v_most = 1.0;
+  choose_stiffness(shape, par_in, cfg, s->hertz.alpha, n, area, v_most, res);
+  if (res->stiffness != s0) {
+    s->par.E = par_in->E * res->stiffness;
+    st = osp_hertz_init(&s->hertz, s->par.E, s->par.nu, s->par.e);
+    if (st) {
+      osp_system_destroy(&s);
+      return st;
+    }
+  }
   res->t_contact = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, v);
   s->dt = par.dt > 0 ? par.dt : res->t_contact / par.dt_frac;
-  double pe0 = potential_energy(s);
   if (cfg->on_start && (st = cfg->on_start(cfg->on_start_ctx, s)) != 0) {
     osp_system_destroy(&s);
     return st;
   }
+  double pe_init = potential_energy(s); /* the bodies' potential energies at their insertion */
   osp_sim *sim = NULL;
   st = osp_sim_create(&sim, s);
   if (st) {
     osp_system_destroy(&s);
     return st;
   }
-  double t_fall = par.g > 0 ? sqrt(2.0 * ztop / par.g) : 0.0;
-  double ke_thr = cfg->ke_threshold * m * par.g * d;
+  double t_layer = 0.0; /* insertion time of the last layer */
+  double t_fall = par.g > 0 ? sqrt(2.0 * (ztop - bed_top) / par.g) : 0.0;
+  double ke_thr = cfg->ke_threshold * m * par.g * d, land_thr = cfg->land_ke * m * par.g * d;
+  int layer = 0;
   double t0 = osp_wtime();
   int settled = 0;
   long last_steps = 0;
   double last_wall = t0;
   for (;;) {
     st = osp_sim_run(sim, cfg->check_every);
-    if (!st) st = osp_sim_check(sim, cfg->max_overlap);
+    double deepest = 0.0;
+    if (!st) st = osp_sim_check_overlap(sim, cfg->max_overlap, &deepest);
+    res->overlap_seen = fmax(res->overlap_seen, deepest);
     double t = s->step * s->dt;
     double ke = osp_system_kinetic_energy(s);
-    if (!st && ke > 1.5 * (pe0 - potential_energy(s)) + 1e-3 * pe0)
+    double pe = potential_energy(s);
+    if (!st && ke > 1.5 * (pe_init - pe) + 1e-3 * pe_init)
       st = OSP_ERROR(OSP_EUNSTABLE,
                      "kinetic energy %.3g J exceeds the energy released by falling at step "
                      "%lld: the simulation is unstable",
@@ -105,22 +247,42 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
       last_steps = s->step;
       last_wall = now;
     }
-    if (t > t_fall && kep < ke_thr) {
+    if (layer + 1 < layers && t > t_layer + t_fall && (kep < land_thr || t >= t_layer + cfg->t_max)) {
+      /* the bed has landed (or had t_max to): the next layer above it, in a new simulation of
+       * more bodies */
+      add_timers(res, sim);
+      s = osp_sim_release(&sim);
+      layer++;
+      st = insert_layer(s, shape, cfg, layer_end(n, layers, layer - 1), layer_end(n, layers, layer),
+                        &rng, &bed_top, &ztop);
+      if (!st) st = osp_sim_create(&sim, s);
+      if (st) {
+        osp_system_destroy(&s);
+        return st;
+      }
+      pe_init += potential_energy(s) - pe;
+      t_layer = t;
+      t_fall = par.g > 0 ? sqrt(2.0 * (ztop - bed_top) / par.g) : 0.0;
+      continue;
+    }
+    if (layer + 1 == layers && t > t_layer + t_fall && kep < ke_thr) {
       settled = 1;
       break;
     }
-    if (t >= cfg->t_max) break;
+    if (layer + 1 == layers && t >= t_layer + cfg->t_max) break;
   }
   double t1 = osp_wtime();
   if (st) {
     osp_sim_destroy(&sim);
     return st;
   }
+  add_timers(res, sim);
   res->particles = s->nbody;
   res->spheres = s->nsph;
+  res->layers = layers;
   res->box = box;
   res->dt = s->dt;
-  res->t_fall = t_fall;
+  res->t_fall = t_layer + t_fall;
   res->alpha = s->hertz.alpha;
   res->ke_threshold = ke_thr;
   res->steps = s->step;
@@ -129,9 +291,8 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   res->ke_per_particle = osp_system_kinetic_energy(s) / s->nbody;
   res->step_seconds = t1 - t0;
   res->sphere_steps_per_second = (double)s->nsph * s->step / fmax(t1 - t0, 1e-9);
-  res->neighbour_builds = sim->nl->builds;
-  memcpy(res->timers, sim->timer, sizeof res->timers);
   st = osp_phi_measure(s, shape->volume, d, cfg->phi_points, &res->phi);
+  res->phi_measured = st == OSP_OK;
   res->wall_seconds = osp_wtime() - wall0;
   if (keep) *keep = sim; /* handed over even when the bed was too thin to measure */
   else osp_sim_destroy(&sim);

@@ -149,6 +149,16 @@ int osp_sim_create(osp_sim **out, osp_system *sys)
   return OSP_OK;
 }
 
+osp_system *osp_sim_release(osp_sim **simp)
+{
+  osp_sim *sim = *simp;
+  if (!sim) return NULL;
+  osp_system *s = sim->sys;
+  sim->sys = NULL;
+  osp_sim_destroy(simp);
+  return s;
+}
+
 void osp_sim_destroy(osp_sim **simp)
 {
   osp_sim *sim = *simp;
@@ -473,6 +483,11 @@ int osp_sim_run(osp_sim *sim, long n)
 
 int osp_sim_check(const osp_sim *sim, double max_overlap)
 {
+  return osp_sim_check_overlap(sim, max_overlap, NULL);
+}
+
+int osp_sim_check_overlap(const osp_sim *sim, double max_overlap, double *deepest)
+{
   const osp_system *s = sim->sys;
   for (int b = 0; b < s->nbody; b++) {
     double v[] = {s->X[b], s->Y[b], s->Z[b], s->VX[b], s->VY[b], s->VZ[b],
@@ -484,6 +499,7 @@ int osp_sim_check(const osp_sim *sim, double max_overlap)
   }
   int where = -1;
   double ov = osp_contact_max_overlap(s, sim->nl, &where);
+  if (deepest) *deepest = ov;
   if (ov > max_overlap)
     return OSP_ERROR(OSP_EUNSTABLE,
                      "body %d overlaps by %.3g of a sphere radius at step %lld (limit %.3g): "

@@ -43,6 +43,17 @@ int osp_hertz_alpha(double e, double *alpha);
  *  accuracy ~1e-10 (GSL odeiv2, rk8pd). */
 int osp_hertz_restitution(double alpha, int clamp, double *e, double *s_contact);
 
+/** Deepest scaled overlap x_peak = delta_max / delta0 of the damped collision (with the clamp),
+ *  delta0 = (m* v^2 / kn)^{2/5}: (5/4)^{2/5} = 1.0934 without damping, 0.8286 for the alpha of
+ *  e = 0.5.  Integrated like osp_hertz_restitution, the turning point x' = 0 bisected. */
+int osp_hertz_peak_overlap(double alpha, double *x_peak);
+
+/** Deepest overlap [m] of a head-on impact at speed v: x_peak (m* v^2 / kn)^{2/5}. */
+double osp_hertz_impact_overlap(double m_star, double R_star, double E_star, double x_peak, double v);
+
+/** Overlap [m] of a contact carrying a static load force [N]: (force / kn)^{2/3}. */
+double osp_hertz_static_overlap(double force, double R_star, double E_star);
+
 /** Elastic Hertz contact time 2.868 (m*^2 / (R* E*^2 v))^{1/5} [s]. */
 double osp_hertz_contact_time(double m_star, double R_star, double E_star, double v);
 

@@ -1,16 +1,33 @@
 /** \file pour.h  The pour protocol: insert, fall, settle, measure.
  *
- * 1. N bodies at random non-overlapping positions and uniformly random orientations in a
- *    dilute column (packing fraction phi_column) starting one sphere diameter above the
- *    floor, at rest (osp_insert_column).
- * 2. Time step dt = t_c / dt_frac, t_c the elastic Hertz contact time of two bodies
- *    (m* = m/2, R* = rmax/2) at the impact speed of a free fall from the column top.
- * 3. Free fall of the column top to the floor (t = sqrt(2 z_top / g)), then settling until
- *    the kinetic energy per particle falls below ke_threshold x m g d, or t_max: the result
- *    says which.  Every check_every steps: NaN, deep overlaps and runaway energy (more
- *    kinetic energy than the potential energy released so far) stop the run with an error
- *    naming the step and the body; such a run is never measured.
- * 4. phi in the slab (phi.h). */
+ * 1. Insertion (osp_insert_layer): bodies at random non-overlapping positions with uniformly
+ *    random orientations, at rest, in dilute layers of packing fraction phi_column.
+ *    - rain (the default): layers at most layer_d volume-equivalent diameters tall (N / layers
+ *      bodies each).  The first starts bound_r + 2 rmax above the floor; each next one the same
+ *      distance above the highest sphere of the bed, once the layer before has fallen
+ *      (t_fall of its top) and the bed has come to rest to land_ke x m g d per particle (or
+ *      t_max after the layer before, if it does not).  So
+ *      no body falls further than one layer, whatever N: the impact speed is bounded.  A bed
+ *      that fits in one layer is exactly the column.
+ *    - column: all N bodies in one column (the impact speed grows as sqrt(N)).
+ * 2. Stiffness (stiffness = 0, the default: chosen here; > 0: E x stiffness as given).  The
+ *    deepest overlaps a pour expects are those of (a) a head-on impact at the design speed
+ *    v = sqrt(2 g z_top) (z_top: the highest the first layer's top can be) of the smallest
+ *    sphere r_min of a body on the floor, the body's whole mass behind it (m* = m, R* = r_min:
+ *    deeper than on a like sphere; the damped Hertz collision, osp_hertz_impact_overlap), and (b) the static load at the bottom of the finished bed, the
+ *    weight of the bed above a cross-section of one particle, P d_volume^2 with P = rho g N V /
+ *    area, on one contact of two smallest spheres (osp_hertz_static_overlap).  E is scaled by the
+ *    smallest factor >= stiffness_min that keeps (a) below overlap_impact r_min and (b) below
+ *    overlap_static r_min (overlaps scale as E^-2/5 and E^-2/3), at most 1.
+ * 3. Time step dt = t_c / dt_frac, t_c the elastic Hertz contact time of two bodies
+ *    (m* = m/2, R* = rmax/2) at the design speed, with the chosen E.
+ * 4. Fall and settling until the kinetic energy per particle falls below ke_threshold x m g d
+ *    (after the last layer's fall time), or t_max after the last layer's insertion: the result
+ *    says which.  Every check_every
+ *    steps: NaN, deep overlaps and runaway energy (more kinetic energy than the potential
+ *    energy released so far) stop the run with an error naming the step and the body; such a
+ *    run is never measured.
+ * 5. phi in the slab (phi.h). */
 #ifndef OSPACK_POUR_H
 #define OSPACK_POUR_H
 
@@ -21,17 +38,31 @@
 
 #include <stdint.h>
 
+/** Insertion modes (osp_pour_config.insert). */
+enum osp_insert_mode {
+  OSP_INSERT_RAIN = 0,  //!< layers of at most layer_d, each once the bed below has landed
+  OSP_INSERT_COLUMN = 1 //!< one dilute column of all bodies
+};
+
 typedef struct osp_pour_config {
-  int particles;        //!< number of bodies
+  int particles;        //!< number of bodies (unless bed_d > 0)
+  double bed_d;         //!< > 0: particles for a bed this many bounding diameters tall at phi_bed_guess
+  double phi_bed_guess; //!< packing fraction assumed by bed_d (0.65)
+  int insert;           //!< osp_insert_mode
+  double layer_d;       //!< rain: layer height at most this many volume-equivalent diameters (40)
+  double land_ke;       //!< rain: next layer when KE per particle < this x m g d (1e-2)
   uint64_t seed;        //!< insertion seed
   double box;           //!< lateral box side [m]; 0 = box_d x d_volume
   double box_d;         //!< box side in volume-equivalent diameters when box = 0
   double phi_column;    //!< packing fraction of the insertion column
   double ke_threshold;  //!< settled when KE per particle < this x m g d
-  double t_max;         //!< simulated-time cap [s]
+  double t_max;         //!< simulated-time cap after the last layer's insertion (and on each layer's landing) [s]
   int check_every;      //!< steps between settling/health checks
   double max_overlap;   //!< health: largest allowed overlap / radius
-  double stiffness;     //!< E scale factor (E_used = E x stiffness)
+  double stiffness;     //!< E scale factor (E_used = E x stiffness); 0: chosen by the pour (2.)
+  double stiffness_min; //!< chosen stiffness: at least this (0.01)
+  double overlap_impact;//!< chosen stiffness: deepest impact overlap / r_min at most this (0.09)
+  double overlap_static;//!< chosen stiffness: static overlap at the bed bottom / r_min at most this (0.02)
   long phi_points;      //!< Sobol points for phi
   int use_ref;          //!< reference force kernel
   /** Optional progress callback, called every check with (sim time, KE per particle [J],
@@ -47,9 +78,28 @@ typedef struct osp_pour_config {
 
 void osp_pour_defaults(osp_pour_config *c);
 
+/** What bound the chosen stiffness (osp_pour_result.stiffness_by). */
+enum osp_stiffness_by {
+  OSP_STIFF_GIVEN = 0,  //!< set by the caller
+  OSP_STIFF_FLOOR,      //!< stiffness_min: the impacts and the load allow softer
+  OSP_STIFF_IMPACT,     //!< the impact overlap
+  OSP_STIFF_STATIC,     //!< the static load at the bottom
+  OSP_STIFF_REAL        //!< the real E (1), and still deeper than the targets
+};
+
+extern const char *const osp_stiffness_by_names[]; //!< "given", "floor", "impact", ...
+
 typedef struct osp_pour_result {
   osp_phi_result phi;   //!< the measurement
+  int phi_measured;     //!< 0: the bed was too thin (the packing is still handed over)
   int particles, spheres;
+  int layers;           //!< insertion layers
+  double stiffness;     //!< E scale used
+  int stiffness_by;     //!< osp_stiffness_by
+  double v_design;      //!< impact speed the stiffness and dt were chosen for [m/s]
+  double overlap_impact;//!< expected deepest impact overlap / r_min with the E used
+  double overlap_static;//!< expected static overlap at the bottom / r_min with the E used
+  double overlap_seen;  //!< deepest overlap met at the checks / radius
   double box;           //!< lateral box side [m]
   double dt;            //!< time step [s]
   double t_contact;     //!< contact time used for dt [s]
@@ -66,6 +116,10 @@ typedef struct osp_pour_result {
   long neighbour_builds;
   double timers[OSP_T_COUNT]; //!< the step timer table [s]
 } osp_pour_result;
+
+/** Particle count of a bed bed_d bounding diameters tall (cfg->bed_d > 0), else cfg->particles;
+ *  the box side from cfg (box or box_d x d_volume, or the cylinder). */
+int osp_pour_particles(const osp_shape *shape, const osp_params *par, const osp_pour_config *cfg);
 
 /** Run one pour.  If `keep` is not NULL the final simulation is handed over (for dumps) when
  *  the simulation itself succeeded, even if phi could not be measured; the caller destroys

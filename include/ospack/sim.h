@@ -83,6 +83,10 @@ int osp_sim_create(osp_sim **sim, osp_system *sys);
 
 void osp_sim_destroy(osp_sim **sim);
 
+/** Destroy the simulation but not its system, which is returned (NULL for no simulation): the
+ *  pour adds bodies to a system between simulations. */
+osp_system *osp_sim_release(osp_sim **sim);
+
 /** Advance n steps. */
 int osp_sim_run(osp_sim *sim, long n);
 
@@ -95,6 +99,9 @@ int osp_sim_check(const osp_sim *sim, double max_overlap);
 
 /** Print the timer table (calls, total, % of step, ns per sphere-step). */
 void osp_sim_print_timers(const osp_sim *sim, FILE *fp);
+
+/** osp_sim_check that also returns the deepest overlap found (fraction of a radius). */
+int osp_sim_check_overlap(const osp_sim *sim, double max_overlap, double *deepest);
 
 extern const char *const osp_timer_names[OSP_T_COUNT];
 

@@ -1,0 +1,260 @@
+/** \file test_protocol.c  The pour protocol's rules: the stiffness chosen from the Hertz impact
+ *  law holds a dropped sphere's overlap to its target; rain insertion places no overlapping
+ *  bodies and pours a bed of several layers; small spheres (a/3) pour at the default flags; a
+ *  bed too thin to measure still hands its packing over. */
+#include "testutil.h"
+
+#include "ospack/error.h"
+#include "ospack/hertz.h"
+#include "ospack/insert.h"
+#include "ospack/pour.h"
+#include "ospack/real.h"
+#include "ospack/rng.h"
+#include "ospack/shape.h"
+#include "ospack/sim.h"
+
+#include <math.h>
+#include <string.h>
+
+static osp_shape one_sphere(double r)
+{
+  osp_shape s;
+  double c[1][3] = {{0, 0, 0}}, rr[1] = {r};
+  assert_int_equal(osp_shape_from_spheres(&s, "sphere", 1, (const double(*)[3])c, rr), OSP_OK);
+  return s;
+}
+
+static osp_shape preset(const char *name)
+{
+  osp_shape sh;
+  osp_preset_args a;
+  osp_preset_defaults(&a);
+  assert_int_equal(osp_shape_preset(&sh, name, &a), OSP_OK);
+  return sh;
+}
+
+/* The scaled damped collision: no damping peaks at (5/4)^{2/5} (energy: x^{5/2} (4/5)... = 1/2),
+ * damping lowers the peak, monotonically. */
+static void test_peak_overlap(void **state)
+{
+  (void)state;
+  double x0, x5, x2;
+  assert_int_equal(osp_hertz_peak_overlap(0.0, &x0), OSP_OK);
+  assert_rel(x0, pow(1.25, 0.4), 1e-9, "undamped peak (5/4)^{2/5}");
+  double a5, a2;
+  assert_int_equal(osp_hertz_alpha(0.5, &a5), OSP_OK);
+  assert_int_equal(osp_hertz_alpha(0.2, &a2), OSP_OK);
+  assert_int_equal(osp_hertz_peak_overlap(a5, &x5), OSP_OK);
+  assert_int_equal(osp_hertz_peak_overlap(a2, &x2), OSP_OK);
+  assert_true(x2 < x5 && x5 < x0);
+  assert_int_equal(osp_hertz_peak_overlap(-1.0, &x0), OSP_EINVAL);
+}
+
+/* A start hook that records the body's height (a single body: the drop). */
+static int record_start(void *ctx, const osp_system *s)
+{
+  double *z = ctx;
+  z[0] = s->Z[0];
+  z[1] = s->r[0];
+  return OSP_OK;
+}
+
+/* One sphere of radius r dropped from the insertion height onto the floor, the stiffness chosen
+ * by the rule: the deepest overlap, looked at every step, stays below the target and matches the
+ * damped Hertz impact at the actual speed. */
+static void drop_one(double r, double *stiff, double *seen)
+{
+  osp_shape sh = one_sphere(r);
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config c;
+  osp_pour_defaults(&c);
+  c.particles = 1;
+  c.box = 20 * r;
+  c.check_every = 1;
+  c.t_max = 0.12;
+  c.phi_points = 1000;
+  c.max_overlap = 0.5;
+  /* a drop of ~ 2 cm (a dilute layer: one sphere at phi 0.001), and a floor low enough that
+   * the impact sets the stiffness */
+  c.phi_column = 0.001;
+  c.stiffness_min = 1e-5;
+  double z[2] = {0, 0};
+  c.on_start = record_start;
+  c.on_start_ctx = z;
+  osp_pour_result res;
+  osp_sim *keep = NULL;
+  int st = osp_pour_run(&sh, &par, &c, &res, &keep);
+  /* one sphere cannot make a bed to measure: the packing is handed over all the same */
+  assert_int_equal(st, OSP_EFAILED);
+  assert_non_null(keep);
+  assert_int_equal(res.phi_measured, 0);
+  osp_sim_destroy(&keep);
+  double v = sqrt(2.0 * par.g * (z[0] - z[1]));
+  double m = par.rho * sh.volume, Es = par.E * res.stiffness / (2.0 * (1.0 - par.nu * par.nu));
+  double alpha, xp;
+  assert_int_equal(osp_hertz_alpha(par.e, &alpha), OSP_OK);
+  assert_int_equal(osp_hertz_peak_overlap(alpha, &xp), OSP_OK);
+  double expect = osp_hertz_impact_overlap(m, r, Es, xp, v) / r;
+  assert_int_equal(res.stiffness_by, OSP_STIFF_IMPACT);
+  assert_true(res.overlap_seen <= c.overlap_impact);
+  assert_rel(res.overlap_impact, c.overlap_impact, 1e-9, "the rule meets its target exactly");
+  assert_true(v <= res.v_design);
+  /* the worst drop, from the top of the insertion layer, on the floor with the body's whole
+   * mass, meets the target (the closed form, not the pour's own numbers) */
+  double worst = osp_hertz_impact_overlap(m, r, Es, xp, res.v_design) / r;
+  assert_rel(worst, c.overlap_impact, 1e-9, "worst drop overlap = target");
+  assert_rel(res.v_design, sqrt(2.0 * par.g * (4.0 * r + sh.volume / (c.phi_column * c.box * c.box))),
+             1e-12, "design speed: a fall from the top of the layer");
+  /* sampled once a step: within 2 % below the continuous peak, never above it */
+  if (!(res.overlap_seen <= expect * 1.001 && res.overlap_seen > 0.98 * expect))
+    fail_msg("drop overlap %.5f r, damped Hertz impact law %.5f r", res.overlap_seen, expect);
+  *stiff = res.stiffness;
+  *seen = res.overlap_seen;
+}
+
+static void test_stiffness_rule_drop(void **state)
+{
+  (void)state;
+  double s1, o1, s3, o3;
+  drop_one(2e-3, &s1, &o1);
+  drop_one(2e-3 / 3, &s3, &o3);
+  /* one sphere alone: overlap / r ~ (m v^2 / (E sqrt r))^{2/5} / r does not depend on r at
+   * a given density and speed, and the speeds differ only through the layer height */
+  assert_true(s1 > 1e-5 && s3 > 1e-5);
+  /* an explicit stiffness is honoured, whatever it gives */
+  osp_shape sh = one_sphere(2e-3);
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config c;
+  osp_pour_defaults(&c);
+  c.particles = 1;
+  c.box = 0.04;
+  c.stiffness = 0.003;
+  c.t_max = 0.01;
+  c.phi_points = 1000;
+  osp_pour_result res;
+  osp_pour_run(&sh, &par, &c, &res, NULL);
+  assert_true(res.stiffness == 0.003 && res.stiffness_by == OSP_STIFF_GIVEN);
+}
+
+/* Rain insertion: a second layer inserted into the same height range as the first never
+ * overlaps it or itself (brute force over all pairs, minimum image) and never the floor. */
+static void test_layer_insertion_no_overlap(void **state)
+{
+  (void)state;
+  osp_shape sh = preset("trimer");
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_system *s;
+  int n = 240;
+  assert_int_equal(osp_system_create(&s, &sh, n, 0.03, 0.03, &par), OSP_OK);
+  osp_rng rng;
+  osp_rng_seed(&rng, 5);
+  double top;
+  s->nbody = 120;
+  s->nsph = 360;
+  assert_int_equal(osp_insert_layer(s, 0, 120, 0.01, 0.08, &rng, &top), OSP_OK);
+  s->nbody = n;
+  s->nsph = 3 * n;
+  /* the same range: every candidate must be tested against the first layer */
+  assert_int_equal(osp_insert_layer(s, 120, n, 0.01, 0.08, &rng, &top), OSP_OK);
+  for (int i = 0; i < s->nsph; i++) {
+    assert_true(s->z[i] >= s->r[i]);
+    for (int j = i + 1; j < s->nsph; j++) {
+      if (s->body[i] == s->body[j]) continue;
+      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+      dx -= s->lx * rint(dx / s->lx);
+      dy -= s->ly * rint(dy / s->ly);
+      double rc = s->r[i] + s->r[j];
+      if (dx * dx + dy * dy + dz * dz < rc * rc) fail_msg("spheres %d and %d overlap", i, j);
+    }
+  }
+  /* a layer over bodies that are not in the system is refused */
+  assert_int_equal(osp_insert_layer(s, 200, n + 1, 0.01, 0.03, &rng, &top), OSP_EINVAL);
+  osp_system_destroy(&s);
+}
+
+/* A bed of several rain layers: every body inserted, the bed measured, and no body fell
+ * further than a layer: the design speed is that of one layer, not of the whole column. */
+static void test_rain_layers(void **state)
+{
+  (void)state;
+  osp_shape sh = preset("sphere");
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config c;
+  osp_pour_defaults(&c);
+  c.particles = 360;
+  c.box_d = 4.5;
+  c.layer_d = 8.0; /* 0.25 x 4.5^2 x 8 / (pi/6) = 77 per layer: 5 layers */
+  c.t_max = 0.4;
+  c.phi_points = 100000;
+  osp_pour_result r;
+  int st = osp_pour_run(&sh, &par, &c, &r, NULL);
+  if (st) fail_msg("rain pour failed: %s", osp_error_message());
+  assert_int_equal(r.layers, 5);
+  assert_int_equal(r.particles, 360);
+  assert_true(r.phi.phi > 0.6 && r.phi.phi < 0.68);
+  /* the whole column would have fallen 5 layers: sqrt(5) x faster */
+  osp_pour_config cc = c;
+  cc.insert = OSP_INSERT_COLUMN;
+  cc.t_max = 0.01;
+  osp_pour_result rc;
+  osp_pour_run(&sh, &par, &cc, &rc, NULL);
+  assert_true(rc.v_design > 2.0 * r.v_design);
+}
+
+/* The touching trimer (a, a/3, a/3) pours at the default stiffness rule: the rule stiffens E
+ * for the small spheres, and the overlap check never trips. */
+static void test_small_spheres_pour(void **state)
+{
+  (void)state;
+  osp_shape sh = preset("touching-trimer");
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config c;
+  osp_pour_defaults(&c);
+  c.particles = 150;
+  c.box_d = 4.0;
+  c.t_max = 0.25;
+  c.phi_points = 100000;
+  osp_pour_result r;
+  int st = osp_pour_run(&sh, &par, &c, &r, NULL);
+  if (st) fail_msg("touching-trimer pour failed: %s", osp_error_message());
+  assert_true(r.stiffness > c.stiffness_min);
+  assert_int_equal(r.stiffness_by, OSP_STIFF_IMPACT);
+  assert_true(r.overlap_seen < c.overlap_impact);
+  assert_true(r.phi.phi > 0.55 && r.phi.phi < 0.72);
+}
+
+/* bed_d: the particle count follows the shape's bounding diameter and volume. */
+static void test_bed_height(void **state)
+{
+  (void)state;
+  osp_shape tri = preset("trimer");
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config c;
+  osp_pour_defaults(&c);
+  c.bed_d = 10.0;
+  c.box_d = 6.0;
+  int n = osp_pour_particles(&tri, &par, &c);
+  double want = c.phi_bed_guess * pow(6.0 * tri.d_volume, 2) * 10.0 * tri.d_bounding / tri.volume;
+  assert_true(fabs(n - want) <= 1.0);
+  c.bed_d = 0.0;
+  assert_int_equal(osp_pour_particles(&tri, &par, &c), c.particles);
+}
+
+int main(void)
+{
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_peak_overlap),
+      cmocka_unit_test(test_stiffness_rule_drop),
+      cmocka_unit_test(test_layer_insertion_no_overlap),
+      cmocka_unit_test(test_rain_layers),
+      cmocka_unit_test(test_small_spheres_pour),
+      cmocka_unit_test(test_bed_height),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -37,7 +37,8 @@ static const char *const new_run_only[] = {
     "spheres",    "population", "seed",         "sigma0",     "volume",      "r-min",
     "overlap-max", "replicas-incumbent", "incumbent-every", "x0", "particles", "stiffness",
     "t-max",      "phi-points", "box-d",        "ke-threshold", "restitution", "dt-frac",
-    "check-every", "uh", "bed-d", "insert"};
+    "check-every", "uh", "bed-d", "insert", "quench", "screen", "screen-bed-d", "screen-box-d",
+    "screen-phi-points"};
 
 /* "a,b,c" -> v[]; returns the count, or -1 (message printed) on a bad entry. */
 static int parse_list(const char *s, double *v, int cap)
@@ -95,6 +96,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
   long spheres = c.spheres, population = c.population, generations = c.generations, seed = 1;
   long replicas = c.replicas_incumbent, every = c.incumbent_every, threads = 0, uh = c.uh_maxevals;
   long particles = c.pour.particles, points = c.pour.phi_points, check = c.pour.check_every;
+  long quench = c.pour.quench, screen = c.screen, screen_points = c.screen_phi_points;
   const char *out = NULL, *resume = NULL, *x0 = NULL, *insert = "rain";
   int quiet = 0;
   cli_opt opts[] = {
@@ -120,6 +122,15 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
        "instead of --particles: each candidate gets as many as make a bed H of its bounding "
        "diameters tall at phi 0.65 [0]", 0},
       {"insert", 0, CLI_STRING, &insert, 1, 0, "MODE", "rain or column (see ospack pour --help) [rain]", 0},
+      {"screen", 0, CLI_INT, &screen, 0, 1, "0|1",
+       "1: the candidates get the screening pour (a bed of --screen-bed-d bounding diameters in a "
+       "box of --screen-box-d, phi from --screen-phi-points), which ranks shapes like the full pour "
+       "at a tenth of its cost or less (perf/screening-study); the distribution mean's re-pours "
+       "get the full pour (--particles, --box-d, --phi-points); 0: every pour is the full pour [1]", 0},
+      {"screen-bed-d", 0, CLI_REAL, &c.screen_bed_d, 5.5, 1e4, "H", "screening bed height in bounding diameters [8]", 0},
+      {"screen-box-d", 0, CLI_REAL, &c.screen_box_d, 1, 1000, "X", "screening box side in volume-equivalent diameters [4]", 0},
+      {"screen-phi-points", 0, CLI_INT, &screen_points, 1000, 1e10, "P", "screening Sobol points for phi [1000000]", 0},
+      {"quench", 0, CLI_INT, &quench, 0, 1, "0|1", "FIRE quench at the end of each pour (see ospack pour --help) [1]", 0},
       {"stiffness", 0, CLI_REAL, &c.pour.stiffness, 0, 1, "X",
        "scale Young's modulus by X; 0: chosen per candidate, as ospack pour does [0]", 0},
       {"t-max", 0, CLI_REAL, &c.pour.t_max, 1e-4, 1000, "S", "simulated-time limit of a pour [s] [1.5]", 0},
@@ -174,6 +185,9 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
     c.incumbent_every = (int)every;
     c.uh_maxevals = (int)uh;
     c.pour.particles = (int)particles;
+    c.pour.quench = (int)quench;
+    c.screen = (int)screen;
+    c.screen_phi_points = screen_points;
     if (!strcmp(insert, "rain")) c.pour.insert = OSP_INSERT_RAIN;
     else if (!strcmp(insert, "column")) c.pour.insert = OSP_INSERT_COLUMN;
     else {

@@ -49,11 +49,13 @@ static int write_initial(void *ctx, const osp_system *s)
 
 static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
 {
-  json_t *o = json_pack("{s:f, s:s, s:f, s:f, s:f, s:f, s:i}", "stiffness", r->stiffness,
+  json_t *o = json_pack("{s:f, s:s, s:f, s:f, s:f, s:f, s:i, s:f, s:I, s:I, s:I}", "stiffness", r->stiffness,
                         "stiffness_by", osp_stiffness_by_names[r->stiffness_by], "v_design",
                         r->v_design, "overlap_impact_expected", r->overlap_impact,
                         "overlap_static_expected", r->overlap_static, "overlap_deepest",
-                        r->overlap_seen, "layers", r->layers);
+                        r->overlap_seen, "layers", r->layers, "t_quench", r->t_quench,
+                        "quench_steps", (json_int_t)r->quench_steps, "fire_looks",
+                        (json_int_t)r->fire_looks, "fire_stops", (json_int_t)r->fire_stops);
   json_t *p = json_pack("{s:I, s:f, s:f, s:f, s:[f,f,f], s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:s,"
                    " s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:I}",
                    "seed", (json_int_t)seed, "phi", r->phi.phi, "phi_err", r->phi.phi_err,
@@ -61,7 +63,7 @@ static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
                    r->phi.third[2], "z_surface", r->phi.z_surface, "slab_lo", r->phi.z_lo,
                    "slab_hi", r->phi.z_hi, "d", r->phi.d, "particles", r->particles, "spheres",
                    r->spheres, "steps", (json_int_t)r->steps, "settled", r->settled,
-                   "stop", r->settled ? "kinetic energy below threshold" : "time limit",
+                   "stop", osp_stop_names[r->stop],
                    "sim_time", r->sim_time, "dt", r->dt, "t_fall", r->t_fall, "ke_per_particle",
                    r->ke_per_particle, "ke_threshold", r->ke_threshold,
                    "wall_seconds", r->wall_seconds, "sphere_steps_per_second",
@@ -207,7 +209,7 @@ int cmd_pour(int argc, char **argv)
       const osp_pour_result *r = &res[k];
       printf("seed %-6lld phi = %.4f  phi_com = %.4f  thirds %.4f %.4f %.4f  steps %ld  t = %.3f s  %s  %.1f s  %.3g sphere-steps/s\n",
              (long long)(seed + k), r->phi.phi, r->phi.phi_com, r->phi.third[0], r->phi.third[1],
-             r->phi.third[2], r->steps, r->sim_time, r->settled ? "settled" : "t_max", r->wall_seconds,
+             r->phi.third[2], r->steps, r->sim_time, osp_stop_names[r->stop], r->wall_seconds,
              r->sphere_steps_per_second);
       printf("            E x %.4g (%s: expected overlaps %.3f impact at %.2f m/s, %.3f static, of the "
              "smallest radius; deepest seen %.3f), %d layer%s, dt %.3e s\n",

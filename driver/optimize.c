@@ -174,6 +174,22 @@ void osp_opt_defaults(osp_opt_config *c)
   c->uh_maxevals = 0;
   osp_params_defaults(&c->par);
   osp_pour_defaults(&c->pour);
+  c->screen = 1;
+  c->screen_bed_d = 8.0;
+  c->screen_box_d = 4.0;
+  c->screen_phi_points = 1000000;
+}
+
+osp_pour_config osp_opt_screen_pour(const osp_opt_config *c)
+{
+  osp_pour_config pc = c->pour;
+  if (c->screen) {
+    pc.bed_d = c->screen_bed_d;
+    pc.box = 0.0;
+    pc.box_d = c->screen_box_d;
+    pc.phi_points = c->screen_phi_points;
+  }
+  return pc;
 }
 
 int osp_opt_nparams(int spheres) { return spheres >= 1 ? 1 + 4 * (spheres - 1) : 0; }
@@ -337,6 +353,18 @@ int osp_opt_check(const osp_opt_config *c)
   RANGE("stiffness_min", pc->stiffness_min, 1e-6, 1);
   RANGE("overlap_impact", pc->overlap_impact, 1e-4, 0.5);
   RANGE("overlap_static", pc->overlap_static, 1e-4, 0.5);
+  RANGE("quench", pc->quench, 0, 1);
+  RANGE("quench_ke", pc->quench_ke, 1e-12, 1e3);
+  RANGE("quench_force", pc->quench_force, 1e-8, 1);
+  RANGE("fire_every", pc->fire_every, 1, 1e6);
+  RANGE("fire_tc_frac", pc->fire_tc_frac, 2, 1e4);
+  RANGE("screen", c->screen, 0, 1);
+  RANGE("screen_bed_d", c->screen_bed_d, 5.5, 1e4);
+  if (pc->bed_d > 0 && pc->bed_d < 5.5)
+    PROBLEM("bed_d = %g: a bed under 5.5 d leaves no slab to measure (3 d above the floor to 2 d "
+            "below the surface)", pc->bed_d);
+  RANGE("screen_box_d", c->screen_box_d, 1, 1000);
+  RANGE("screen_phi_points", c->screen_phi_points, 1000, 1e10);
 #undef RANGE
   if (c->has_x0 && c->spheres >= 1 && c->spheres <= OSP_OPT_MAX_SPHERES) {
     double u[OSP_OPT_MAX_PARAMS], p[OSP_OPT_MAX_PARAMS];
@@ -510,6 +538,15 @@ static int write_checkpoint(osp_opt *o)
   osp_rec_put_1d(w, "stiffness_min", pc->stiffness_min);
   osp_rec_put_1d(w, "overlap_impact", pc->overlap_impact);
   osp_rec_put_1d(w, "overlap_static", pc->overlap_static);
+  osp_rec_put_1l(w, "quench", pc->quench);
+  osp_rec_put_1d(w, "quench_ke", pc->quench_ke);
+  osp_rec_put_1d(w, "quench_force", pc->quench_force);
+  osp_rec_put_1l(w, "fire_every", pc->fire_every);
+  osp_rec_put_1d(w, "fire_tc_frac", pc->fire_tc_frac);
+  osp_rec_put_1l(w, "screen", c->screen);
+  osp_rec_put_1d(w, "screen_bed_d", c->screen_bed_d);
+  osp_rec_put_1d(w, "screen_box_d", c->screen_box_d);
+  osp_rec_put_1l(w, "screen_phi_points", c->screen_phi_points);
   osp_rec_put_1d(w, "wall", o->wall_before + (osp_wtime() - o->t_open));
   osp_rec_put_1l(w, "nrow", o->nrow);
   osp_rec_put_d(w, "rows", o->rows, o->nrow * NCOL);
@@ -658,6 +695,15 @@ static void log_config(osp_opt *o)
            c->pour.bed_d > 0 ? "" : "from the particle count, not ", c->pour.bed_d,
            c->pour.stiffness > 0 ? "as given" : "chosen per candidate", c->pour.stiffness_min,
            c->pour.overlap_impact, c->pour.overlap_static);
+  if (c->screen)
+    log_line(o, "screening pour of the candidates: the pour above with a bed of %g bounding "
+                "diameters in a box of %g d_volume, phi from %ld points; the mean's re-pours get "
+                "the full pour",
+             c->screen_bed_d, c->screen_box_d, c->screen_phi_points);
+  else
+    log_line(o, "no screening: every candidate gets the full pour");
+  log_line(o, "pour: quench %s (from KE/particle < %g m g d, at rest below %g m g)",
+           c->pour.quench ? "on" : "off", c->pour.quench_ke, c->pour.quench_force);
   log_line(o, "execution: %d thread(s) x %d rank(s)", threads, o->size);
   if (c->has_x0) {
     char line[8192];
@@ -782,8 +828,20 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
     pc->stiffness_min = osp_rec_get_1d(r, "stiffness_min");
     pc->overlap_impact = osp_rec_get_1d(r, "overlap_impact");
     pc->overlap_static = osp_rec_get_1d(r, "overlap_static");
+    pc->quench = (int)osp_rec_get_1l(r, "quench");
+    pc->quench_ke = osp_rec_get_1d(r, "quench_ke");
+    pc->quench_force = osp_rec_get_1d(r, "quench_force");
+    pc->fire_every = (int)osp_rec_get_1l(r, "fire_every");
+    pc->fire_tc_frac = osp_rec_get_1d(r, "fire_tc_frac");
+    c->screen = (int)osp_rec_get_1l(r, "screen");
+    c->screen_bed_d = osp_rec_get_1d(r, "screen_bed_d");
+    c->screen_box_d = osp_rec_get_1d(r, "screen_box_d");
+    c->screen_phi_points = osp_rec_get_1l(r, "screen_phi_points");
   } else {
-    pc->insert = OSP_INSERT_COLUMN; /* the pour of the build that wrote it */
+    /* the pour of the build that wrote it: one column, no quench, no screening */
+    pc->insert = OSP_INSERT_COLUMN;
+    pc->quench = 0;
+    c->screen = 0;
   }
   o->wall_before = osp_rec_get_1d(r, "wall");
   long nrow = osp_rec_get_1l(r, "nrow");
@@ -1025,8 +1083,8 @@ int osp_opt_load(osp_opt **out, const char *text, size_t len, const char *origin
 /* evaluation: threads within a rank, tasks dealt over ranks                              */
 
 /* Evaluate tasks first, first + stride, ... of P (ntask x n) into out[0, 1, ...]. */
-static void eval_local(const osp_opt *o, int ntask, const double *P, const uint64_t *seeds, int first,
-                       int stride, opt_result *out)
+static void eval_local(const osp_opt *o, int ntask, int ncand, const double *P, const uint64_t *seeds,
+                       int first, int stride, opt_result *out)
 {
   int nloc = ntask > first ? (ntask - first + stride - 1) / stride : 0;
   if (nloc == 0) return;
@@ -1037,7 +1095,9 @@ static void eval_local(const osp_opt *o, int ntask, const double *P, const uint6
   nthr = o->env.threads > 0 ? o->env.threads : omp_get_max_threads();
 #endif
   if (nthr > nloc) nthr = nloc;
-  const osp_opt_config *c = &o->c;
+  /* tasks [0, ncand) are candidates (the screening pour), the rest re-pours of the mean */
+  osp_opt_config cand = o->c;
+  cand.pour = osp_opt_screen_pour(&o->c);
   int n = o->n;
 #pragma omp parallel for num_threads(nthr) schedule(dynamic, 1)
   for (int j = 0; j < nloc; j++) {
@@ -1048,7 +1108,7 @@ static void eval_local(const osp_opt *o, int ntask, const double *P, const uint6
     opt_result *r = &out[j];
     osp_error_clear();
     double phi = NAN, t0 = osp_wtime();
-    int st = f(ctx, c, P + (size_t)t * n, seeds[t], &phi);
+    int st = f(ctx, t < ncand ? &cand : &o->c, P + (size_t)t * n, seeds[t], &phi);
     if (!st && !isfinite(phi)) st = OSP_ERROR(OSP_EFAILED, "the objective returned phi = %g", phi);
     r->seconds = osp_wtime() - t0;
     r->status = st;
@@ -1059,12 +1119,13 @@ static void eval_local(const osp_opt *o, int ntask, const double *P, const uint6
 }
 
 /* Root: evaluate all tasks (every rank takes its share). */
-static int evaluate(osp_opt *o, int ntask, const double *P, const uint64_t *seeds, opt_result *res)
+static int evaluate(osp_opt *o, int ntask, int ncand, const double *P, const uint64_t *seeds,
+                    opt_result *res)
 {
 #ifdef OSP_USE_MPI
   if (o->env.mpi && o->size > 1) {
-    long hdr[2] = {1, ntask};
-    MPI_Bcast(hdr, 2, MPI_LONG, 0, MPI_COMM_WORLD);
+    long hdr[3] = {1, ntask, ncand};
+    MPI_Bcast(hdr, 3, MPI_LONG, 0, MPI_COMM_WORLD);
     MPI_Bcast((void *)P, ntask * o->n, MPI_DOUBLE, 0, MPI_COMM_WORLD);
     MPI_Bcast((void *)seeds, ntask, MPI_UINT64_T, 0, MPI_COMM_WORLD);
     int size = o->size;
@@ -1082,7 +1143,7 @@ static int evaluate(osp_opt *o, int ntask, const double *P, const uint64_t *seed
       dsp[q] = off;
       off += cnt[q];
     }
-    eval_local(o, ntask, P, seeds, 0, size, mine);
+    eval_local(o, ntask, ncand, P, seeds, 0, size, mine);
     MPI_Gatherv(mine, cnt[0], MPI_BYTE, all, cnt, dsp, MPI_BYTE, 0, MPI_COMM_WORLD);
     for (int q = 0; q < size; q++) {
       const opt_result *src = (const opt_result *)((const char *)all + dsp[q]);
@@ -1093,7 +1154,7 @@ static int evaluate(osp_opt *o, int ntask, const double *P, const uint64_t *seed
     return OSP_OK;
   }
 #endif
-  eval_local(o, ntask, P, seeds, 0, 1, res);
+  eval_local(o, ntask, ncand, P, seeds, 0, 1, res);
   return OSP_OK;
 }
 
@@ -1103,10 +1164,10 @@ static int serve(osp_opt *o)
 {
   int rank = o->rank, size = o->size, n = o->n, st = OSP_OK;
   for (;;) {
-    long hdr[2];
-    MPI_Bcast(hdr, 2, MPI_LONG, 0, MPI_COMM_WORLD);
+    long hdr[3];
+    MPI_Bcast(hdr, 3, MPI_LONG, 0, MPI_COMM_WORLD);
     if (hdr[0] == 0) break;
-    int ntask = (int)hdr[1];
+    int ntask = (int)hdr[1], ncand = (int)hdr[2];
     double *P = malloc((size_t)ntask * n * sizeof *P + 1);
     uint64_t *seeds = malloc((size_t)ntask * sizeof *seeds + 1);
     int nloc = ntask > rank ? (ntask - rank + size - 1) / size : 0;
@@ -1118,7 +1179,7 @@ static int serve(osp_opt *o)
     }
     MPI_Bcast(P, ntask * n, MPI_DOUBLE, 0, MPI_COMM_WORLD);
     MPI_Bcast(seeds, ntask, MPI_UINT64_T, 0, MPI_COMM_WORLD);
-    eval_local(o, ntask, P, seeds, rank, size, mine);
+    eval_local(o, ntask, ncand, P, seeds, rank, size, mine);
     MPI_Gatherv(mine, nloc * (int)sizeof(opt_result), MPI_BYTE, NULL, NULL, NULL, MPI_BYTE, 0,
                 MPI_COMM_WORLD);
     free(P);
@@ -1133,8 +1194,8 @@ static void end_workers(osp_opt *o)
 {
 #ifdef OSP_USE_MPI
   if (o->env.mpi && o->size > 1) {
-    long hdr[2] = {0, 0};
-    MPI_Bcast(hdr, 2, MPI_LONG, 0, MPI_COMM_WORLD);
+    long hdr[3] = {0, 0, 0};
+    MPI_Bcast(hdr, 3, MPI_LONG, 0, MPI_COMM_WORLD);
   }
 #else
   (void)o;
@@ -1197,7 +1258,7 @@ static int one_generation(osp_opt *o, double *row)
       memcpy(P + (size_t)(count + j) * n, pmean, (size_t)n * sizeof *pmean);
       seeds[count + j] = osp_opt_seed(c->seed, g, OSP_OPT_ROUND_INCUMBENT, j);
     }
-    st = evaluate(o, ntask, P, seeds, res);
+    st = evaluate(o, ntask, count, P, seeds, res);
     if (st) break;
     for (int t = 0; t < ntask; t++) {
       pour_sum += res[t].seconds;

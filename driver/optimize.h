@@ -74,8 +74,18 @@ typedef struct osp_opt_config {
   int has_x0;             //!< 1: start at x0; 0: uniformly random point in the box
   double x0[OSP_OPT_MAX_PARAMS]; //!< start parameter vector (shape.h convention, r in r_max)
   osp_params par;         //!< material and integration parameters of every pour
-  osp_pour_config pour;   //!< pour protocol (seed and progress are ignored)
+  osp_pour_config pour;   //!< pour protocol (seed and progress are ignored): the full pour, of the
+                          //!< distribution mean's re-pours (and of every candidate without screening)
+  int screen;             //!< 1: the candidates get the screening pour: `pour` with a bed of
+                          //!< screen_bed_d bounding diameters in a box of screen_box_d, phi from
+                          //!< screen_phi_points (1)
+  double screen_bed_d;    //!< (8)
+  double screen_box_d;    //!< (4)
+  long screen_phi_points; //!< (1000000)
 } osp_opt_config;
+
+/** The pour a candidate gets: c->pour, or with c->screen its screening variant. */
+osp_pour_config osp_opt_screen_pour(const osp_opt_config *c);
 
 /** Fill the defaults listed above (pour and material: osp_pour_defaults, osp_params_defaults). */
 void osp_opt_defaults(osp_opt_config *c);

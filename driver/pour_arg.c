@@ -14,6 +14,7 @@ void pour_arg_defaults(pour_arg *pa)
   pa->points = pa->cfg.phi_points;
   pa->sort_every = pa->par.sort_every;
   pa->insert = "rain";
+  pa->quench = pa->cfg.quench;
 }
 
 void pour_arg_options(pour_arg *pa, cli_opt *o)
@@ -61,6 +62,14 @@ void pour_arg_options(pour_arg *pa, cli_opt *o)
       {"check-every", 0, CLI_INT, &pa->check, 1, 1e7, "STEPS", "steps between checks [500]", 0},
       {"max-overlap", 0, CLI_REAL, &cfg->max_overlap, 1e-4, 1, "X",
        "stop when an overlap exceeds X radii [0.1]", 0},
+      {"quench", 0, CLI_INT, &pa->quench, 0, 1, "0|1",
+       "1: once the impacts are over (KE/particle < --quench-ke m g d) a FIRE quench takes the bed "
+       "to rest; 0: settle by the dynamics alone [1]", 0},
+      {"quench-ke", 0, CLI_REAL, &cfg->quench_ke, 1e-12, 1e3, "X",
+       "the quench begins when KE/particle < X m g d [1e-4]", 0},
+      {"quench-force", 0, CLI_REAL, &cfg->quench_force, 1e-8, 1, "X",
+       "at rest when every body's net force < X m g and torque < X m g d (and KE below "
+       "--ke-threshold) [0.01]", 0},
       {"sort-every", 0, CLI_INT, &pa->sort_every, 0, 1e6, "K",
        "Morton re-sort every K list builds (0 never) [10]", 0},
       {"phi-points", 0, CLI_INT, &pa->points, 1000, 1e10, "P", "Sobol points for phi [4000000]", 0},
@@ -84,10 +93,16 @@ int pour_arg_finish(const char *cmd, pour_arg *pa)
     cli_error(cmd, "--insert '%s': rain or column", pa->insert);
     bad++;
   }
+  if (pa->cfg.bed_d > 0 && pa->cfg.bed_d < 5.5) {
+    cli_error(cmd, "--bed-d %g: a bed under 5.5 d leaves no slab to measure (3 d above the floor "
+              "to 2 d below the surface)", pa->cfg.bed_d);
+    bad++;
+  }
   if (pa->cfg.bed_d > 0 && pa->particles != pa->cfg.particles) {
     cli_error(cmd, "--bed-d and --particles exclude each other");
     bad++;
   }
+  pa->cfg.quench = (int)pa->quench;
   pa->cfg.particles = (int)pa->particles;
   pa->cfg.seed = (uint64_t)pa->seed;
   pa->cfg.check_every = (int)pa->check;

@@ -18,11 +18,12 @@ typedef struct pour_arg {
   long sort_every;     //!< --sort-every
   int ref;             //!< --reference-kernel
   const char *insert;  //!< --insert rain|column
+  long quench;         //!< --quench
 } pour_arg;
 
 void pour_arg_defaults(pour_arg *pa);
 
-#define POUR_ARG_NOPTS 27
+#define POUR_ARG_NOPTS 30
 
 /** Write the POUR_ARG_NOPTS options into opts[0..POUR_ARG_NOPTS). */
 void pour_arg_options(pour_arg *pa, cli_opt *opts);

@@ -1,7 +1,12 @@
 /** \file shape_arg.c  Resolve `--shape NAME|FILE` and the preset flags (see shape_arg.h). */
 #include "shape_arg.h"
 
+#include "optimize.h"
+
 #include "ospack/error.h"
+
+#include <errno.h>
+#include <math.h>
 
 #include <stdlib.h>
 #include <string.h>
@@ -19,8 +24,9 @@ void shape_arg_options(shape_arg *sa, cli_opt *o)
 {
   const cli_opt t[SHAPE_ARG_NOPTS] = {
       {"shape", 0, CLI_STRING, &sa->shape, 1, 0, "NAME|FILE",
-       "preset (sphere, trimer, ring, trimer-smooth, spheroid, ellipsoid, touching-trimer) "
-       "or a shape file [trimer]", 0},
+       "preset (sphere, trimer, ring, trimer-smooth, spheroid, ellipsoid, touching-trimer), "
+       "a shape file, or genome:r0,r1,theta1,phi1,o1,... (the optimizer's parameters as in its "
+       "population.csv: radii in r_max, angles in rad; scaled to a sphere of 2 mm's volume) [trimer]", 0},
       {"delta", 0, CLI_REAL, &sa->args.delta, 0.0, 2.0, "X",
        "trimer: centre distance from the centre of mass / a [0.45]", 0},
       {"theta", 0, CLI_REAL, &sa->args.theta, 1.0, 179.0, "DEG", "trimer: in-plane apex angle [60]", 0},
@@ -48,8 +54,56 @@ static int parse_axes(const char *cmd, const char *txt, double ax[3])
   return 0;
 }
 
+#define OSP_PI_ 3.14159265358979323846
+
+/* genome:LIST -> the optimizer's shape of those parameters */
+static int build_genome(const char *cmd, const char *list, osp_shape *out)
+{
+  double p[OSP_OPT_MAX_PARAMS];
+  int n = 0;
+  const char *q = list;
+  for (;;) {
+    char *end;
+    errno = 0;
+    double x = strtod(q, &end);
+    if (end == q || errno == ERANGE || !isfinite(x) || (*end != ',' && *end != '\0')) {
+      cli_error(cmd, "--shape genome:%s: not a comma-separated list of numbers", list);
+      return 1;
+    }
+    if (n == OSP_OPT_MAX_PARAMS) {
+      cli_error(cmd, "--shape genome: more than %d numbers", OSP_OPT_MAX_PARAMS);
+      return 1;
+    }
+    p[n++] = x;
+    if (*end == '\0') break;
+    q = end + 1;
+  }
+  if ((n - 1) % 4 != 0) {
+    cli_error(cmd, "--shape genome: %d numbers; k spheres take 1 + 4 (k - 1) (r0, then r, theta, "
+              "phi, o per sphere)", n);
+    return 1;
+  }
+  osp_opt_config c;
+  osp_opt_defaults(&c);
+  c.spheres = 1 + (n - 1) / 4;
+  for (int i = 0; i < n; i++) {
+    int kind = i == 0 ? 0 : (i - 1) % 4; /* 0 radius, 1 theta, 2 phi, 3 overlap */
+    double lo = kind == 2 ? -2 * OSP_PI_ : 0.0, hi = kind == 0 ? 1.0 : (kind == 3 ? 0.999 : 2 * OSP_PI_);
+    if (!(p[i] >= lo && p[i] <= hi)) {
+      cli_error(cmd, "--shape genome: parameter %d = %g is outside [%g, %g]", i, p[i], lo, hi);
+      return 1;
+    }
+  }
+  if (osp_opt_shape(&c, p, out)) {
+    cli_error(cmd, "--shape genome: %s", osp_error_message());
+    return 1;
+  }
+  return 0;
+}
+
 int shape_arg_build(const char *cmd, shape_arg *sa, osp_shape *out)
 {
+  if (!strncmp(sa->shape, "genome:", 7)) return build_genome(cmd, sa->shape + 7, out);
   if (sa->n > 0) sa->args.n = (int)sa->n;
   if (sa->axes && parse_axes(cmd, sa->axes, sa->args.axes)) return 1;
   struct stat st;

@@ -4,6 +4,7 @@
 #include "ospack/error.h"
 #include "ospack/fileio.h"
 #include "ospack/insert.h"
+#include "ospack/quench.h"
 #include "ospack/real.h"
 #include "ospack/rng.h"
 #include "ospack/timer.h"
@@ -13,6 +14,7 @@
 #include <string.h>
 
 const char *const osp_stiffness_by_names[] = {"given", "floor", "impact", "static load", "real E"};
+const char *const osp_stop_names[] = {"t_max", "settled", "equilibrium"};
 
 void osp_pour_defaults(osp_pour_config *c)
 {
@@ -36,6 +38,11 @@ void osp_pour_defaults(osp_pour_config *c)
   c->overlap_impact = 0.09;
   c->overlap_static = 0.02;
   c->phi_points = 4000000;
+  c->quench = 1;
+  c->quench_force = 1e-2;
+  c->quench_ke = 1e-4;
+  c->fire_every = 5;
+  c->fire_tc_frac = 10.0;
 }
 
 static double bed_height(const osp_system *s)
@@ -222,15 +229,38 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   double ke_thr = cfg->ke_threshold * m * par.g * d, land_thr = cfg->land_ke * m * par.g * d;
   int layer = 0;
   double t0 = osp_wtime();
-  int settled = 0;
+  int stop = OSP_STOP_TIME;
   long last_steps = 0;
   double last_wall = t0;
+  /* simulated time: t_base at step step_base, dt constant since (the quench changes it) */
+  double t_base = 0.0;
+  long step_base = 0;
+  int quench = 0;
+  osp_fire fire;
+  long since_check = 0;
+  const double f_eq = cfg->quench_force * m * par.g, t_eq = f_eq * d;
+  const double quench_thr = cfg->quench_ke * m * par.g * d;
   for (;;) {
-    st = osp_sim_run(sim, cfg->check_every);
+    long chunk = quench ? cfg->fire_every : cfg->check_every - since_check;
+    if (chunk > cfg->check_every - since_check) chunk = cfg->check_every - since_check;
+    st = osp_sim_run(sim, chunk);
+    if (st) break;
+    since_check += chunk;
+    if (quench) {
+      double dt_new = osp_fire_look(&fire, s);
+      if (dt_new != s->dt) {
+        t_base += (double)(s->step - step_base) * s->dt;
+        step_base = s->step;
+        s->dt = dt_new;
+      }
+      res->quench_steps += chunk;
+    }
+    if (since_check < cfg->check_every) continue;
+    since_check = 0;
     double deepest = 0.0;
-    if (!st) st = osp_sim_check_overlap(sim, cfg->max_overlap, &deepest);
+    st = osp_sim_check_overlap(sim, cfg->max_overlap, &deepest);
     res->overlap_seen = fmax(res->overlap_seen, deepest);
-    double t = s->step * s->dt;
+    double t = t_base + (double)(s->step - step_base) * s->dt;
     double ke = osp_system_kinetic_energy(s);
     double pe = potential_energy(s);
     if (!st && ke > 1.5 * (pe_init - pe) + 1e-3 * pe_init)
@@ -247,7 +277,8 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
       last_steps = s->step;
       last_wall = now;
     }
-    if (layer + 1 < layers && t > t_layer + t_fall && (kep < land_thr || t >= t_layer + cfg->t_max)) {
+    int fallen = t > t_layer + t_fall;
+    if (layer + 1 < layers && fallen && (kep < land_thr || t >= t_layer + cfg->t_max)) {
       /* the bed has landed (or had t_max to): the next layer above it, in a new simulation of
        * more bodies */
       add_timers(res, sim);
@@ -265,11 +296,30 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
       t_fall = par.g > 0 ? sqrt(2.0 * (ztop - bed_top) / par.g) : 0.0;
       continue;
     }
-    if (layer + 1 == layers && t > t_layer + t_fall && kep < ke_thr) {
-      settled = 1;
-      break;
+    if (layer + 1 == layers && fallen) {
+      if (quench) {
+        double fmax_b, tmax_b;
+        osp_system_max_load(s, &fmax_b, &tmax_b);
+        if (fmax_b < f_eq && tmax_b < t_eq && kep < ke_thr) {
+          stop = OSP_STOP_EQUILIBRIUM;
+          break;
+        }
+      } else if (kep < ke_thr) {
+        stop = OSP_STOP_KINETIC;
+        break;
+      } else if (cfg->quench && kep < quench_thr) {
+        /* the impacts are over: the quench takes the bed to rest */
+        quench = 1;
+        osp_fire_init(&fire, s->dt, fmax(1.0, res->t_contact / cfg->fire_tc_frac / s->dt));
+        res->t_quench = t;
+      }
     }
     if (layer + 1 == layers && t >= t_layer + cfg->t_max) break;
+  }
+  res->sim_time = t_base + (double)(s->step - step_base) * s->dt;
+  if (quench) {
+    res->fire_looks = fire.looks;
+    res->fire_stops = fire.stops;
   }
   double t1 = osp_wtime();
   if (st) {
@@ -281,13 +331,13 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   res->spheres = s->nsph;
   res->layers = layers;
   res->box = box;
-  res->dt = s->dt;
+  res->dt = quench ? fire.dt_md : s->dt;
   res->t_fall = t_layer + t_fall;
   res->alpha = s->hertz.alpha;
   res->ke_threshold = ke_thr;
   res->steps = s->step;
-  res->sim_time = s->step * s->dt;
-  res->settled = settled;
+  res->stop = stop;
+  res->settled = stop != OSP_STOP_TIME;
   res->ke_per_particle = osp_system_kinetic_energy(s) / s->nbody;
   res->step_seconds = t1 - t0;
   res->sphere_steps_per_second = (double)s->nsph * s->step / fmax(t1 - t0, 1e-9);

@@ -13,7 +13,8 @@ fail() {
 }
 # a tiny optimization: dimers, 4 candidates, 2 generations, pours of 60 soft particles
 TINY="--spheres 2 --population 4 --generations 2 --seed 5 --particles 60 --box-d 2.5 --stiffness 3e-3
-      --t-max 0.2 --dt-frac 20 --phi-points 20000 --replicas-incumbent 2"
+      --t-max 0.2 --dt-frac 20 --phi-points 20000 --replicas-incumbent 2
+      --screen-bed-d 6 --screen-box-d 2.5 --screen-phi-points 20000"
 HEADER="generation,evaluations,best_phi,median_phi,worst_phi,incumbent_phi,incumbent_err,sigma,failures,wall_seconds"
 
 # ---- help ----
@@ -61,6 +62,8 @@ awk -F, 'NR > 1 {
   for (k = 3; k <= 6; k++) if ($k != "nan" && ($k <= 0 || $k >= 1)) bad = 1
 } END { exit bad }' "$T/a/history.csv" || fail "implausible history: $(cat "$T/a/history.csv")"
 grep -q '"spheres"' "$T/a/best.json" || fail "best.json is not a shape file"
+grep -q "screening pour of the candidates: the pour above with a bed of 6 bounding diameters" "$T/a/log.txt" ||
+  fail "log.txt does not state the screening pour: $(cat "$T/a/log.txt")"
 [ "$(head -1 "$T/a/population.csv")" = "generation,round,candidate,seed,status,phi,r0,r1,theta1,azimuth1,o1" ] ||
   fail "population header: $(head -1 "$T/a/population.csv")"
 [ "$(wc -l < "$T/a/population.csv")" -ge 5 ] || fail "population.csv should hold the 4 candidates"

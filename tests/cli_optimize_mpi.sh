@@ -26,7 +26,8 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 MPIRUN="timeout 300 mpirun --oversubscribe --bind-to none"
 # 5 candidates + 2 incumbent pours: shares of unequal size on 2 and 3 ranks
 RUN="--spheres 2 --population 5 --seed 21 --particles 60 --box-d 2.5 --stiffness 3e-3 --t-max 0.2
-     --dt-frac 20 --phi-points 20000 --replicas-incumbent 2 --threads 1 -q"
+     --dt-frac 20 --phi-points 20000 --replicas-incumbent 2 --threads 1 -q
+     --screen-bed-d 6 --screen-box-d 2.5 --screen-phi-points 20000"
 
 "$OSPACK" optimize --out "$T/serial" $RUN --generations 2 2> "$T/s.err" || fail "single-process run: $(cat "$T/s.err")"
 $MPIRUN -np 2 "$OSPACK" optimize --out "$T/mpi" $RUN --generations 2 > "$T/m.out" 2> "$T/m.err" ||

@@ -16,7 +16,8 @@ fail() {
 # more): with 16 generations the tenth kill came at generation 9-13 in eight runs; 24 leave room
 GENS=24
 RUN="--spheres 2 --population 4 --generations $GENS --seed 11 --particles 60 --box-d 2.5
-     --stiffness 3e-3 --t-max 0.2 --dt-frac 20 --phi-points 20000 --replicas-incumbent 2 --threads 2 -q"
+     --stiffness 3e-3 --t-max 0.2 --dt-frac 20 --phi-points 20000 --replicas-incumbent 2 --threads 2 -q
+     --screen-bed-d 6 --screen-box-d 2.5 --screen-phi-points 20000"
 now() { date +%s.%N; }
 
 t0=$(now)

@@ -309,6 +309,44 @@ static void test_resume_is_exact(void **unused)
   free(db);
 }
 
+/* phi tells which pour a task got: 0.6 the screening pour, 0.5 the full one */
+static int which_pour(void *ctx, const osp_opt_config *c, const double *p, uint64_t seed, double *phi)
+{
+  (void)ctx, (void)p, (void)seed;
+  int screening = c->pour.bed_d == c->screen_bed_d && c->pour.box_d == c->screen_box_d &&
+                  c->pour.phi_points == c->screen_phi_points;
+  *phi = screening ? 0.6 : 0.5;
+  return OSP_OK;
+}
+
+/* The candidates get the screening pour, the re-pours of the mean the full pour; without
+ * screening every task gets the full pour. */
+static void test_screening_pour(void **unused)
+{
+  (void)unused;
+  osp_opt_config c;
+  small_config(&c);
+  c.generations = 2;
+  assert_int_equal(c.screen, 1);
+  osp_pour_config sp = osp_opt_screen_pour(&c);
+  assert_true(sp.bed_d == c.screen_bed_d && sp.box_d == c.screen_box_d && sp.box == 0.0);
+  assert_true(sp.phi_points == c.screen_phi_points && sp.t_max == c.pour.t_max);
+  for (int screen = 1; screen >= 0; screen--) {
+    c.screen = screen;
+    char *dir = make_tmpdir();
+    osp_opt *o = run_new(&c, dir, which_pour, 2);
+    osp_opt_free(&o);
+    char *h = slurp(dir, "history.csv");
+    for (int row = 1; row <= 2; row++) {
+      assert_rel(csv_value(h, row, 3), screen ? 0.6 : 0.5, 1e-12, "median candidate: its pour");
+      assert_rel(csv_value(h, row, 5), 0.5, 1e-12, "the mean's re-pours: the full pour");
+    }
+    free(h);
+    rm_run(dir);
+    free(dir);
+  }
+}
+
 static void test_failures_do_not_stop_the_run(void **unused)
 {
   (void)unused;
@@ -429,6 +467,7 @@ int main(void)
       cmocka_unit_test(test_climbs_towards_the_optimum),
       cmocka_unit_test(test_resume_is_exact),
       cmocka_unit_test(test_failures_do_not_stop_the_run),
+      cmocka_unit_test(test_screening_pour),
       cmocka_unit_test(test_bad_directories_and_checkpoints),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

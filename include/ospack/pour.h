@@ -59,6 +59,11 @@ typedef struct osp_pour_config {
   double t_max;         //!< simulated-time cap after the last layer's insertion (and on each layer's landing) [s]
   int check_every;      //!< steps between settling/health checks
   double max_overlap;   //!< health: largest allowed overlap / radius
+  int quench;           //!< 1: once the impacts are over, FIRE takes the bed to rest (quench.h)
+  double quench_ke;     //!< the quench begins when KE per particle < this x m g d (after the last layer's fall)
+  double quench_force;  //!< at rest: net force < this x m g and torque < this x m g d on every body (1e-2)
+  int fire_every;       //!< steps between FIRE looks (5)
+  double fire_tc_frac;  //!< FIRE's largest step: the contact time / this (10), at least the MD step
   double stiffness;     //!< E scale factor (E_used = E x stiffness); 0: chosen by the pour (2.)
   double stiffness_min; //!< chosen stiffness: at least this (0.01)
   double overlap_impact;//!< chosen stiffness: deepest impact overlap / r_min at most this (0.09)
@@ -89,6 +94,15 @@ enum osp_stiffness_by {
 
 extern const char *const osp_stiffness_by_names[]; //!< "given", "floor", "impact", ...
 
+/** What ended the settling (osp_pour_result.stop). */
+enum osp_stop {
+  OSP_STOP_TIME = 0,       //!< t_max
+  OSP_STOP_KINETIC,        //!< kinetic energy below the threshold (no quench)
+  OSP_STOP_EQUILIBRIUM     //!< quenched to rest: forces, torques and kinetic energy below thresholds
+};
+
+extern const char *const osp_stop_names[]; //!< "t_max", "settled", "equilibrium"
+
 typedef struct osp_pour_result {
   osp_phi_result phi;   //!< the measurement
   int phi_measured;     //!< 0: the bed was too thin (the packing is still handed over)
@@ -107,7 +121,11 @@ typedef struct osp_pour_result {
   double t_fall;        //!< free-fall time of the column top; no settling check before it [s]
   double sim_time;      //!< simulated time [s]
   long steps;
-  int settled;          //!< 1: KE threshold reached; 0: stopped at t_max
+  int settled;          //!< 1: at rest (stop is not OSP_STOP_TIME)
+  int stop;             //!< osp_stop
+  double t_quench;      //!< the quench began at this simulated time [s] (0: none)
+  long quench_steps;    //!< steps of the quench
+  long fire_looks, fire_stops; //!< FIRE looks, and those that stopped the bed
   double ke_per_particle; //!< at the end [J]
   double ke_threshold;  //!< the settling threshold ke_threshold x m g d [J]
   double wall_seconds;  //!< whole pour (insertion to measurement)

@@ -67,6 +67,8 @@ void pour_arg_options(pour_arg *pa, cli_opt *o)
        "to rest; 0: settle by the dynamics alone [1]", 0},
       {"quench-ke", 0, CLI_REAL, &cfg->quench_ke, 1e-12, 1e3, "X",
        "the quench begins when KE/particle < X m g d [1e-4]", 0},
+      {"fire-tc-frac", 0, CLI_REAL, &cfg->fire_tc_frac, 2, 1e4, "X",
+       "the quench's largest time step: the contact time / X [10]", 0},
       {"quench-force", 0, CLI_REAL, &cfg->quench_force, 1e-8, 1, "X",
        "at rest when every body's net force < X m g and torque < X m g d (and KE below "
        "--ke-threshold) [0.01]", 0},

@@ -23,7 +23,7 @@ typedef struct pour_arg {
 
 void pour_arg_defaults(pour_arg *pa);
 
-#define POUR_ARG_NOPTS 30
+#define POUR_ARG_NOPTS 31
 
 /** Write the POUR_ARG_NOPTS options into opts[0..POUR_ARG_NOPTS). */
 void pour_arg_options(pour_arg *pa, cli_opt *opts);

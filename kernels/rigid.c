@@ -215,7 +215,7 @@ int osp_rigid_simd = 1;
  * gather; the outputs go to the arrays as they are and, transposed in registers, to the rows.
  * Each lane does the scalar loop's operations in its order (no FMA), so the two agree bit for
  * bit; the last block is masked. */
-static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restrict rows)
+static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restrict rows, double h)
 {
   if (b0 >= b1) return 0.0;
   const double *restrict q0 = s->q0, *restrict q1 = s->q1, *restrict q2 = s->q2, *restrict q3 = s->q3;
@@ -223,10 +223,13 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
   const double *restrict iI1 = s->iI1, *restrict iI2 = s->iI2, *restrict iI3 = s->iI3;
   const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z;
   const double *restrict VX = s->VX, *restrict VY = s->VY, *restrict VZ = s->VZ;
+  const double *restrict FX = s->FX, *restrict FY = s->FY, *restrict FZ = s->FZ;
+  const double *restrict TX = s->TX, *restrict TY = s->TY, *restrict TZ = s->TZ;
   const double *restrict ox = s->ox, *restrict oy = s->oy, *restrict oz = s->oz;
   const double *restrict x0 = s->x0, *restrict y0 = s->y0, *restrict z0 = s->z0;
   const double *restrict r = s->r, *restrict invm = s->invm;
   const int *restrict body = s->body;
+  const __m512d hv = _mm512_set1_pd(h);
   double *restrict x = s->x, *restrict y = s->y, *restrict z = s->z;
   double *restrict vx = s->vx, *restrict vy = s->vy, *restrict vz = s->vz;
   const __m512d lx = _mm512_set1_pd(s->periodic ? s->lx : 0.0), ly = _mm512_set1_pd(s->periodic ? s->ly : 0.0);
@@ -245,8 +248,9 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
       for (int a = 0; a < 14; a++) _mm_prefetch((const char *)(pa[a] + ip), _MM_HINT_T0);
       if (((i - i0) & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
         const int bp = body[ip];
-        const double *pb[] = {q0, q1, q2, q3, L1, L2, L3, iI1, iI2, iI3, PX, PY, PZ, VX, VY, VZ};
-        for (int a = 0; a < 16; a++) _mm_prefetch((const char *)(pb[a] + bp), _MM_HINT_T0);
+        const double *pb[] = {q0, q1, q2, q3, L1, L2, L3, iI1, iI2, iI3, PX, PY, PZ, VX, VY, VZ,
+                              FX, FY, FZ, TX, TY, TZ};
+        for (int a = 0; a < 22; a++) _mm_prefetch((const char *)(pb[a] + bp), _MM_HINT_T0);
       }
     }
     const int bb = body[i], nb = b1 - bb < 8 ? b1 - bb : 8;
@@ -257,11 +261,7 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
 #define SPREAD(v) _mm512_permutexvar_pd(idx, (v))
 #define SPH8(a) _mm512_maskz_loadu_pd(sm, (a) + i)
     const __m512d a0 = SPREAD(BODY8(q0)), a1 = SPREAD(BODY8(q1)), a2 = SPREAD(BODY8(q2)), a3 = SPREAD(BODY8(q3));
-    const __m512d wb1 = SPREAD(_mm512_mul_pd(BODY8(L1), BODY8(iI1)));
-    const __m512d wb2 = SPREAD(_mm512_mul_pd(BODY8(L2), BODY8(iI2)));
-    const __m512d wb3 = SPREAD(_mm512_mul_pd(BODY8(L3), BODY8(iI3)));
     const __m512d X = SPREAD(BODY8(PX)), Y = SPREAD(BODY8(PY)), Z = SPREAD(BODY8(PZ));
-    const __m512d U = SPREAD(BODY8(VX)), V = SPREAD(BODY8(VY)), W = SPREAD(BODY8(VZ));
     /* osp_quat_to_matrix */
     const __m512d p00 = _mm512_mul_pd(a0, a0), p11 = _mm512_mul_pd(a1, a1);
     const __m512d p22 = _mm512_mul_pd(a2, a2), p33 = _mm512_mul_pd(a3, a3);
@@ -278,6 +278,18 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     const __m512d A8 = _mm512_add_pd(_mm512_sub_pd(_mm512_sub_pd(p00, p11), p22), p33);
 #define DOT3(a, b, c, u, v, w) \
   _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(a, u), _mm512_mul_pd(b, v)), _mm512_mul_pd(c, w))
+    /* the velocities the damping sees, predicted to the end of the step (see the scalar loop) */
+    const __m512d im = SPH8(invm);
+    const __m512d U = _mm512_add_pd(SPREAD(BODY8(VX)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FX)), im)));
+    const __m512d V = _mm512_add_pd(SPREAD(BODY8(VY)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FY)), im)));
+    const __m512d W = _mm512_add_pd(SPREAD(BODY8(VZ)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FZ)), im)));
+    const __m512d tsx = SPREAD(BODY8(TX)), tsy = SPREAD(BODY8(TY)), tsz = SPREAD(BODY8(TZ));
+    const __m512d tb1 = DOT3(A0, A3, A6, tsx, tsy, tsz);
+    const __m512d tb2 = DOT3(A1, A4, A7, tsx, tsy, tsz);
+    const __m512d tb3 = DOT3(A2, A5, A8, tsx, tsy, tsz);
+    const __m512d wb1 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L1)), _mm512_mul_pd(hv, tb1)), SPREAD(BODY8(iI1)));
+    const __m512d wb2 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L2)), _mm512_mul_pd(hv, tb2)), SPREAD(BODY8(iI2)));
+    const __m512d wb3 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L3)), _mm512_mul_pd(hv, tb3)), SPREAD(BODY8(iI3)));
     const __m512d wx = DOT3(A0, A1, A2, wb1, wb2, wb3);
     const __m512d wy = DOT3(A3, A4, A5, wb1, wb2, wb3);
     const __m512d wz = DOT3(A6, A7, A8, wb1, wb2, wb3);
@@ -305,7 +317,7 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     _mm512_mask_storeu_pd(vy + i, sm, vi);
     _mm512_mask_storeu_pd(vz + i, sm, wi);
     if (rows) {
-      const __m512d c[8] = {xi, yi, zi, SPH8(r), ui, vi, wi, SPH8(invm)};
+      const __m512d c[8] = {xi, yi, zi, SPH8(r), ui, vi, wi, im};
       __m512d rw[8];
       transpose8(c, rw);
       /* the full block with a constant count: GCC made the variable-count loop a call to
@@ -323,10 +335,10 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
 }
 #endif
 
-double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *restrict rows)
+double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *restrict rows, double h)
 {
 #ifdef __AVX512F__
-  if (osp_rigid_simd) return update_spheres_avx512(s, b0, b1, rows);
+  if (osp_rigid_simd) return update_spheres_avx512(s, b0, b1, rows, h);
 #endif
   /* restrict locals: through s-> every store to x[i] could alias every array, and GCC then
    * reloads them all for each sphere */
@@ -335,6 +347,8 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
   const double *restrict iI1 = s->iI1, *restrict iI2 = s->iI2, *restrict iI3 = s->iI3;
   const double *restrict PX = s->X, *restrict PY = s->Y, *restrict PZ = s->Z;
   const double *restrict VX = s->VX, *restrict VY = s->VY, *restrict VZ = s->VZ;
+  const double *restrict FX = s->FX, *restrict FY = s->FY, *restrict FZ = s->FZ;
+  const double *restrict TX = s->TX, *restrict TY = s->TY, *restrict TZ = s->TZ;
   const double *restrict ox = s->ox, *restrict oy = s->oy, *restrict oz = s->oz;
   const double *restrict x0 = s->x0, *restrict y0 = s->y0, *restrict z0 = s->z0;
   const double *restrict r = s->r, *restrict invm = s->invm;
@@ -347,13 +361,23 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
   for (int b = b0; b < b1; b++) {
     double A[9];
     osp_quat_to_matrix(q0[b], q1[b], q2[b], q3[b], A);
-    const double wb1 = L1[b] * iI1[b], wb2 = L2[b] * iI2[b], wb3 = L3[b] * iI3[b];
+    /* the damping sees the velocities at the end of the step, predicted from the body's last
+     * force and torque: V + h F/m, w = (Lb + h A^T T) / I (h = dt/2 in a step: the body
+     * velocities here are the half step's, and a half-step velocity in the damping makes the
+     * restitution err to first order in dt; h = 0: the body velocities as they are) */
+    const double tb1 = A[0] * TX[b] + A[3] * TY[b] + A[6] * TZ[b];
+    const double tb2 = A[1] * TX[b] + A[4] * TY[b] + A[7] * TZ[b];
+    const double tb3 = A[2] * TX[b] + A[5] * TY[b] + A[8] * TZ[b];
+    const double wb1 = (L1[b] + h * tb1) * iI1[b], wb2 = (L2[b] + h * tb2) * iI2[b];
+    const double wb3 = (L3[b] + h * tb3) * iI3[b];
     const double wx = A[0] * wb1 + A[1] * wb2 + A[2] * wb3;
     const double wy = A[3] * wb1 + A[4] * wb2 + A[5] * wb3;
     const double wz = A[6] * wb1 + A[7] * wb2 + A[8] * wb3;
-    const double X = PX[b], Y = PY[b], Z = PZ[b], U = VX[b], V = VY[b], W = VZ[b];
+    const double X = PX[b], Y = PY[b], Z = PZ[b];
     const int i0 = first[b], i1 = i0 + count[b];
     for (int i = i0; i < i1; i++) {
+      const double U = VX[b] + h * (FX[b] * invm[i]), V = VY[b] + h * (FY[b] * invm[i]);
+      const double W = VZ[b] + h * (FZ[b] * invm[i]);
       const double dx = A[0] * ox[i] + A[1] * oy[i] + A[2] * oz[i];
       const double dy = A[3] * ox[i] + A[4] * oy[i] + A[5] * oz[i];
       const double dz = A[6] * ox[i] + A[7] * oy[i] + A[8] * oz[i];
@@ -389,7 +413,7 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
 
 void osp_system_update_spheres(osp_system *s)
 {
-  OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, lo, hi, NULL));
+  OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, lo, hi, NULL, 0.0));
 }
 
 /* Body force and torque (+ gravity) of bodies [b0, b1), on restrict locals (through s-> every

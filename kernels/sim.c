@@ -301,7 +301,7 @@ static void run_team(team_run *r, int t, int team)
     double d2 = 0.0;
     {
       TIMER_START(sim, OSP_T_SPHERES);
-      slot[t] = osp_system_update_spheres_range(s, b0, b1, rows);
+      slot[t] = osp_system_update_spheres_range(s, b0, b1, rows, half);
       if (team > 1) {
         *busy += osp_wtime() - t_mark;
         slot[2 * team + t] = *busy;

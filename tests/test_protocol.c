@@ -106,8 +106,9 @@ static void drop_one(double r, double *stiff, double *seen)
   assert_rel(worst, c.overlap_impact, 1e-9, "worst drop overlap = target");
   assert_rel(res.v_design, sqrt(2.0 * par.g * (4.0 * r + sh.volume / (c.phi_column * c.box * c.box))),
              1e-12, "design speed: a fall from the top of the layer");
-  /* sampled once a step: within 2 % below the continuous peak, never above it */
-  if (!(res.overlap_seen <= expect * 1.001 && res.overlap_seen > 0.98 * expect))
+  /* sampled once a step at dt = t_c/50: within 1 % of the continuous peak (the integrator's
+   * own error, of either sign) */
+  if (!(res.overlap_seen <= expect * 1.01 && res.overlap_seen > 0.99 * expect))
     fail_msg("drop overlap %.5f r, damped Hertz impact law %.5f r", res.overlap_seen, expect);
   *stiff = res.stiffness;
   *seen = res.overlap_seen;

@@ -157,6 +157,26 @@ static void test_sphere_update_paths(void **state)
       s->z0[i] = s->Z[s->body[i]] + 1e-4 * lcg(&st);
     }
     const int n = s->nsph;
+    /* last forces and torques for the velocity prediction (h = dt/2 of a step) */
+    const double h = 3.7e-5;
+    for (int b = 0; b < nb; b++) {
+      s->FX[b] = 1e-3 * (lcg(&st) - 0.5);
+      s->FY[b] = 1e-3 * (lcg(&st) - 0.5);
+      s->FZ[b] = 1e-3 * (lcg(&st) - 0.5);
+      s->TX[b] = 1e-6 * (lcg(&st) - 0.5);
+      s->TY[b] = 1e-6 * (lcg(&st) - 0.5);
+      s->TZ[b] = 1e-6 * (lcg(&st) - 0.5);
+    }
+    { /* the prediction moves every sphere velocity, and h = 0 leaves the body velocities */
+      osp_rigid_simd = 0;
+      osp_system_update_spheres_range(s, 0, nb, NULL, 0.0);
+      double *v0 = osp_alloc((size_t)n, sizeof(double));
+      memcpy(v0, s->vx, (size_t)n * sizeof(double));
+      osp_system_update_spheres_range(s, 0, nb, NULL, h);
+      for (int i = 0; i < n; i++) assert_true(s->vx[i] != v0[i]);
+      osp_free(&v0);
+      osp_rigid_simd = 1;
+    }
     double *rows[2] = {osp_alloc(8 * (size_t)n, sizeof(double)), osp_alloc(8 * (size_t)n, sizeof(double))};
     double *out[2][6];
     for (int p = 0; p < 2; p++)
@@ -169,7 +189,7 @@ static void test_sphere_update_paths(void **state)
         osp_rigid_simd = p;
         for (int i = 0; i < n; i++) s->x[i] = s->y[i] = s->z[i] = s->vx[i] = s->vy[i] = s->vz[i] = -1.0;
         for (size_t k = 0; k < 8 * (size_t)n; k++) rows[p][k] = -1.0;
-        m[p] = osp_system_update_spheres_range(s, b0, b1, rows[p]);
+        m[p] = osp_system_update_spheres_range(s, b0, b1, rows[p], h);
         double *src[6] = {s->x, s->y, s->z, s->vx, s->vy, s->vz};
         for (int k = 0; k < 6; k++) memcpy(out[p][k], src[k], (size_t)n * sizeof(double));
       }
@@ -227,8 +247,8 @@ static void test_sphere_update_paths(void **state)
     s->Z[11] = NAN;
     for (int p = 0; p < 2; p++) {
       osp_rigid_simd = p;
-      assert_true(isnan(osp_system_update_spheres_range(s, 8, 16, NULL)));
-      assert_false(isnan(osp_system_update_spheres_range(s, 12, 16, NULL)));
+      assert_true(isnan(osp_system_update_spheres_range(s, 8, 16, NULL, 0.0)));
+      assert_false(isnan(osp_system_update_spheres_range(s, 12, 16, NULL, 0.0)));
     }
     osp_rigid_simd = 1;
     for (int p = 0; p < 2; p++) {

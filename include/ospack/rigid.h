@@ -24,10 +24,13 @@ void osp_rigid_reduce_kick(osp_system *sys, double h);
  *  the bodies out itself (sim.c); the functions above run these over all bodies, on the
  *  OpenMP team when the system is threaded.  rows, when not NULL, gets each sphere's packed
  *  row for the AVX-512 pair loop (x y z r vx vy vz invm).  The sphere update returns the
- *  largest squared displacement of its spheres from x0 y0 z0 (minimum image; NaN if any). */
+ *  largest squared displacement of its spheres from x0 y0 z0 (minimum image; NaN if any).
+ *  The sphere velocities are the bodies' predicted h ahead with their last force and torque
+ *  (V + h F/m, Lb + h A^T T): the step passes h = dt/2, so the damping sees the end of the step
+ *  instead of its middle; h = 0 gives the body velocities as they are. */
 void osp_rigid_kick_drift_range(osp_system *sys, double h, double dt, int b0, int b1);
 void osp_rigid_reduce_kick_range(osp_system *sys, double h, int b0, int b1);
-double osp_system_update_spheres_range(osp_system *sys, int b0, int b1, double *rows);
+double osp_system_update_spheres_range(osp_system *sys, int b0, int b1, double *rows, double h);
 
 /** 1 (default): on AVX-512 the sphere update runs 8 spheres per instruction (each lane the
  *  scalar loop's operations in its order); 0: the scalar loop (the tests compare the two). */

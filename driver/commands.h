@@ -23,4 +23,7 @@ int cmd_export(int argc, char **argv);
 /** `ospack bench cmaes` (driver/cmd_bench_cmaes.c). */
 int bench_cmaes_main(int argc, char **argv);
 
+/** The time-step suites `ospack bench collide|drift|approach` (driver/cmd_bench_dt.c). */
+int bench_collide_main(int argc, char **argv);
+
 #endif

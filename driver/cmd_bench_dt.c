@@ -1,0 +1,102 @@
+/** \file cmd_bench_dt.c  The time-step suites of `ospack bench` (perf/bench_collide.c,
+ *  perf/bench_drift.c), each with its own command line:
+ *    collide   realised restitution of single impacts against dt_frac;
+ *    drift     total-energy drift of a settled bed with the damping off, against dt_frac;
+ *    approach  the largest approach speed and the stiffest static contact over a pour.
+ * `--csv FILE` writes every measurement (atomically, opened before the runs). */
+#include "cli.h"
+#include "commands.h"
+
+#include "bench_collide.h"
+
+#include "ospack/error.h"
+#include "ospack/fileio.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+/* Parse a comma-separated list of at most cap numbers in [lo, hi]; 0 on success. */
+static int parse_list(const char *cmd, const char *flag, const char *text, double lo, double hi, double *v,
+                      int cap, int *n)
+{
+  *n = 0;
+  const char *p = text;
+  while (*p) {
+    char *end;
+    double x = strtod(p, &end);
+    if (end == p || !(x >= lo && x <= hi) || *n >= cap) {
+      cli_error(cmd, "--%s '%s': want at most %d comma-separated numbers in [%g, %g]", flag, text, cap, lo, hi);
+      return 1;
+    }
+    v[(*n)++] = x;
+    p = end;
+    if (*p == ',') p++;
+    else if (*p) {
+      cli_error(cmd, "--%s '%s': want comma-separated numbers", flag, text);
+      return 1;
+    }
+  }
+  if (*n == 0) {
+    cli_error(cmd, "--%s: empty list", flag);
+    return 1;
+  }
+  return 0;
+}
+
+/* Open the CSV (atomically) before a long run; the caller commits or aborts it. */
+static int open_csv(const char *cmd, const char *path, osp_afile *af)
+{
+  if (!path) return 0;
+  if (osp_afile_open(af, path) != OSP_OK) {
+    cli_error(cmd, "%s", osp_error_message());
+    return 1;
+  }
+  return 0;
+}
+
+static int finish(const char *cmd, int st, const char *csv, osp_afile *af)
+{
+  if (csv) {
+    if (st) osp_afile_abort(af);
+    else st = osp_afile_commit(af);
+  }
+  if (st) {
+    cli_error(cmd, "%s", osp_error_message()[0] ? osp_error_message() : osp_strerror(st));
+    return 1;
+  }
+  return 0;
+}
+
+int bench_collide_main(int argc, char **argv)
+{
+  const char *cmd = "bench collide";
+  bench_collide_config c;
+  bench_collide_defaults(&c);
+  const char *fracs = NULL, *es = NULL, *speeds = NULL, *csv = NULL;
+  long phases = c.phases;
+  cli_opt opts[] = {
+      {"fracs", 0, CLI_STRING, &fracs, 0, -1, "LIST", "dt fractions t_c / dt [50,30,20,15,10]", 0},
+      {"restitution", 'e', CLI_STRING, &es, 0, -1, "LIST", "requested restitutions [0.2,0.5,0.9]", 0},
+      {"speeds", 0, CLI_STRING, &speeds, 0, -1, "LIST",
+       "impact speeds of the head-on spheres [m/s], 0 = v_design [0.01,0.03,0.1,0.3,1,0,3]", 0},
+      {"v-design", 0, CLI_REAL, &c.v_design, 0, 100, "V",
+       "speed dt is chosen at [m/s] (0 = free fall from the default pour's column top) [0]", 0},
+      {"stiffness", 0, CLI_REAL, &c.stiffness, 1e-6, 1, "X", "scale Young's modulus by X [0.01]", 0},
+      {"phases", 0, CLI_INT, &phases, 1, 64, "P", "first-touch phases within a step [8]", 0},
+      {"ref-frac", 0, CLI_REAL, &c.ref_frac, 100, 1e5, "X", "t_c / dt of the dt -> 0 reference [2000]", 0},
+      {"csv", 0, CLI_STRING, &csv, 0, -1, "FILE", "write every impact as CSV", 0},
+  };
+  int bad = cli_parse(cmd, argc, argv, 1, opts, (int)(sizeof opts / sizeof opts[0]), NULL, 0, NULL,
+                      "[options]");
+  if (bad < 0) return 0;
+  if (fracs) bad += parse_list(cmd, "fracs", fracs, 2, 1e5, c.fracs, BENCH_COLLIDE_MAX, &c.nfrac);
+  if (es) bad += parse_list(cmd, "restitution", es, 1e-3, 1, c.e, BENCH_COLLIDE_MAX, &c.ne);
+  if (speeds) bad += parse_list(cmd, "speeds", speeds, 0, 100, c.v, BENCH_COLLIDE_MAX, &c.nv);
+  if (bad) return 1;
+  c.phases = (int)phases;
+  if (cli_check_only) return 0;
+  osp_afile af;
+  if (open_csv(cmd, csv, &af)) return 1;
+  int st = bench_collide_run(&c, stdout, csv ? af.fp : NULL);
+  return finish(cmd, st, csv, &af);
+}

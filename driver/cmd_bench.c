@@ -5,8 +5,9 @@
  * 1-thread simulations at once), scaling (cost per sphere-step and bytes per sphere against N),
  * run (whole steps on a bed, optionally written as LAMMPS input first: the ospack side of
  * perf/compare-lammps), structure (g(r) and the S(q) FFT), cmaes (the CMA-ES reference table and
- * the cost of one update; its own options), collide (the restitution of single impacts against
- * dt; its own options, cmd_bench_dt.c), all (every suite in turn).
+ * the cost of one update; its own options), collide, drift and approach (the time step: the
+ * restitution of single impacts, the energy drift of a bed with the damping off, the approach
+ * speeds over a pour; their own options, cmd_bench_dt.c), all (every suite in turn).
  *
  * Each suite accepts only the options that mean something to it; the others are reported as
  * unknown.  `--json FILE` writes (atomically, opened before the runs so a bad path fails
@@ -69,6 +70,8 @@ static const bench_suite suites[] = {
     {"union", S_UNION, NULL, "union volume, centre of mass and inertia of 5, 25 and 100 spheres"},
     {"cmaes", 0, bench_cmaes_main, "CMA-ES on benchmark functions against Hansen's reference"},
     {"collide", 0, bench_collide_main, "realised restitution of single impacts against the time step"},
+    {"drift", 0, bench_drift_main, "energy drift of a bed with the damping off against the time step"},
+    {"approach", 0, bench_approach_main, "approach speeds and static contacts over a pour: could dt grow?"},
     {"all", S_ALL, NULL, "peak, steps, threads, scaling, structure, union and cmaes --quick in turn"},
 };
 static const int nsuites = (int)(sizeof suites / sizeof suites[0]);

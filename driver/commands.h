@@ -25,5 +25,7 @@ int bench_cmaes_main(int argc, char **argv);
 
 /** The time-step suites `ospack bench collide|drift|approach` (driver/cmd_bench_dt.c). */
 int bench_collide_main(int argc, char **argv);
+int bench_drift_main(int argc, char **argv);
+int bench_approach_main(int argc, char **argv);
 
 #endif

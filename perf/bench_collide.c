@@ -1,4 +1,5 @@
-/** \file bench_collide.c  Realised restitution of single impacts against dt (see bench_collide.h). */
+/** \file bench_collide.c  Realised restitution of single impacts against dt (see bench_collide.h).
+ */
 #include "bench_collide.h"
 
 #include "harness.h"
@@ -44,7 +45,8 @@ int bench_collide_design_speed(double *v)
   osp_system *s = NULL;
   double box = pc.box_d * sh.d_volume, ztop = 0.0;
   OSP_TRY(osp_system_create(&s, &sh, pc.particles, box, box, &par));
-  int st = osp_insert_column(s, sh.volume, s->bound_r + 2.0 * s->rmax, pc.phi_column, pc.seed, &ztop);
+  int st =
+      osp_insert_column(s, sh.volume, s->bound_r + 2.0 * s->rmax, pc.phi_column, pc.seed, &ztop);
   osp_system_destroy(&s);
   *v = sqrt(2.0 * par.g * ztop); /* the pour's choice (pour.c) */
   return st;
@@ -75,7 +77,8 @@ static void quat_from_to(double q[4], const double u[3], const double w[3])
 
 static void mat_vec(const double A[9], const double x[3], double y[3])
 {
-  for (int r = 0; r < 3; r++) y[r] = A[3 * r] * x[0] + A[3 * r + 1] * x[1] + A[3 * r + 2] * x[2];
+  for (int r = 0; r < 3; r++)
+    y[r] = A[3 * r] * x[0] + A[3 * r + 1] * x[1] + A[3 * r + 2] * x[2];
 }
 
 /* Space-frame offset r = A o of sphere k of body b and its velocity V + w x r, from the body
@@ -95,13 +98,15 @@ static void sphere_kinematics(const osp_system *s, int b, int k, double r[3], do
 }
 
 /* (r x n) . I^-1 (r x n) of body b for a contact at sphere offset r (space frame) along n. */
-static double rotational_compliance(const osp_system *s, int b, const double r[3], const double n[3])
+static double rotational_compliance(const osp_system *s, int b, const double r[3],
+                                    const double n[3])
 {
   double A[9];
   osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
   double c[3] = {r[1] * n[2] - r[2] * n[1], r[2] * n[0] - r[0] * n[2], r[0] * n[1] - r[1] * n[0]};
   double cb[3];
-  for (int k = 0; k < 3; k++) cb[k] = A[k] * c[0] + A[3 + k] * c[1] + A[6 + k] * c[2]; /* A^T c */
+  for (int k = 0; k < 3; k++)
+    cb[k] = A[k] * c[0] + A[3 + k] * c[1] + A[6 + k] * c[2]; /* A^T c */
   return cb[0] * cb[0] / s->I1[b] + cb[1] * cb[1] / s->I2[b] + cb[2] * cb[2] / s->I3[b];
 }
 
@@ -169,7 +174,8 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
         double t = (-pw - sqrt(disc)) / ww;
         if (t > 0.0 && t < t_first) {
           t_first = t, ci = i, cj = j;
-          for (int k = 0; k < 3; k++) dstar[k] = p[k] + w[k] * t; /* from i to j at the touch */
+          for (int k = 0; k < 3; k++)
+            dstar[k] = p[k] + w[k] * t; /* from i to j at the touch */
         }
       }
     if (!isfinite(t_first)) {
@@ -177,7 +183,8 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
       return OSP_ERROR(OSP_EINVAL, "impact case '%s': the bodies never touch", ic->name);
     }
     double dn = sqrt(dstar[0] * dstar[0] + dstar[1] * dstar[1] + dstar[2] * dstar[2]);
-    for (int k = 0; k < 3; k++) nrm[k] = -dstar[k] / dn; /* from j to i */
+    for (int k = 0; k < 3; k++)
+      nrm[k] = -dstar[k] / dn; /* from j to i */
     s->X[1] += w[0] * (t_first - t_touch);
   }
   /* effective mass of the first contact, alone, along its normal */
@@ -206,11 +213,13 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
     double r[3], vi[3], vj[3] = {0, 0, 0};
     sphere_kinematics(s, body_of_id(s, 0), ci, r, vi);
     if (nb == 2) sphere_kinematics(s, body_of_id(s, 1), cj, r, vj);
-    for (int k = 0; k < 3; k++) un0 += (vj[k] - vi[k]) * nrm[k];
+    for (int k = 0; k < 3; k++)
+      un0 += (vj[k] - vi[k]) * nrm[k];
   }
   out->vn = un0;
   /* expected contact steps (elastic, at this speed and effective mass) bound the run */
-  double tc = osp_hertz_contact_time(out->m_eff, 1.0 / (1.0 / s->r[ci] + (nb == 2 ? 1.0 / s->r[n + cj] : 0.0)),
+  double tc = osp_hertz_contact_time(out->m_eff,
+                                     1.0 / (1.0 / s->r[ci] + (nb == 2 ? 1.0 / s->r[n + cj] : 0.0)),
                                      s->hertz.E_star, fmax(un0, 1e-12));
   long limit = 10 + (long)(20.0 * tc / dt + 4.0 * t_touch / dt);
   int touched[2 * OSP_SHAPE_MAX];
@@ -236,7 +245,8 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
       state = 1;
       for (int b = 0; b < nb; b++) {
         int c = 0;
-        for (int k = 0; k < n; k++) c += touched[b * n + k];
+        for (int k = 0; k < n; k++)
+          c += touched[b * n + k];
         if (c > out->first_touch) out->first_touch = c;
       }
     }
@@ -249,7 +259,8 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
         double r[3], vi[3], vj[3] = {0, 0, 0}, un = 0.0;
         sphere_kinematics(s, body_of_id(s, 0), ci, r, vi);
         if (nb == 2) sphere_kinematics(s, body_of_id(s, 1), cj, r, vj);
-        for (int k = 0; k < 3; k++) un += (vj[k] - vi[k]) * nrm[k];
+        for (int k = 0; k < 3; k++)
+          un += (vj[k] - vi[k]) * nrm[k];
         out->e_n = -un / un0;
         out->energy_ratio = osp_system_kinetic_energy(s) / ke0;
         /* a rigid body may come back: watch 3 contact durations more (not for spheres) */
@@ -263,14 +274,15 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
   }
   for (int b = 0; b < nb; b++) { /* contacts: at least the most spheres of one body that touched */
     int c = 0;
-    for (int k = 0; k < n; k++) c += touched[b * n + k];
+    for (int k = 0; k < n; k++)
+      c += touched[b * n + k];
     if (c > out->touched) out->touched = c;
   }
   osp_sim_destroy(&sim);
   if (st) return st;
   if (state < 2)
-    return OSP_ERROR(OSP_EFAILED, "impact case '%s': the first contact %s within %ld steps", ic->name,
-                     state == 0 ? "did not begin" : "did not end", stop_at);
+    return OSP_ERROR(OSP_EFAILED, "impact case '%s': the first contact %s within %ld steps",
+                     ic->name, state == 0 ? "did not begin" : "did not end", stop_at);
   return OSP_OK;
 }
 
@@ -305,15 +317,16 @@ static int run_phases(const bench_impact_case *ic, const osp_params *par, double
     if (im.touched > ps->touched_max) ps->touched_max = im.touched;
     if (im.episodes > ps->episodes_max) ps->episodes_max = im.episodes;
     if (csv)
-      fprintf(csv, "%s,%s,%.3f,%.6g,%.4f,%.6g,%.4f,%.6e,%.8f,%.6e,%.8f,%.6g,%.6f,%ld,%d,%d,%d\n", geometry,
-              ic->name, par->e, v, v / v_design, frac, (k + 0.5) / phases, dt, im.e_n, im.e_n / par->e - 1.0,
-              im.energy_ratio, im.vn, im.m_eff / im.m_star, im.steps, im.touched, im.first_touch, im.episodes);
+      fprintf(csv, "%s,%s,%.3f,%.6g,%.4f,%.6g,%.4f,%.6e,%.8f,%.6e,%.8f,%.6g,%.6f,%ld,%d,%d,%d\n",
+              geometry, ic->name, par->e, v, v / v_design, frac, (k + 0.5) / phases, dt, im.e_n,
+              im.e_n / par->e - 1.0, im.energy_ratio, im.vn, im.m_eff / im.m_star, im.steps,
+              im.touched, im.first_touch, im.episodes);
   }
   return OSP_OK;
 }
 
-static int sphere_tables(const bench_collide_config *c, const osp_params *base, double v_design, FILE *out,
-                         FILE *csv)
+static int sphere_tables(const bench_collide_config *c, const osp_params *base, double v_design,
+                         FILE *out, FILE *csv)
 {
   osp_preset_args a;
   osp_preset_defaults(&a);
@@ -327,18 +340,22 @@ static int sphere_tables(const bench_collide_config *c, const osp_params *base, 
   osp_hertz h;
   OSP_TRY(osp_hertz_init(&h, base->E, base->nu, 0.5));
   const double tcd = osp_hertz_contact_time(0.5 * m, 0.5 * sph.r[0], h.E_star, v_design);
-  fprintf(out, "Head-on impacts of spheres (a = %.3g mm, m = %.4g kg): dt = t_c(v_design) / frac, "
-               "t_c(v_design) = %.4g us (m* = m/2, R* = a/2).\n",
+  fprintf(out,
+          "Head-on impacts of spheres (a = %.3g mm, m = %.4g kg): dt = t_c(v_design) / frac, "
+          "t_c(v_design) = %.4g us (m* = m/2, R* = a/2).\n",
           1e3 * sph.r[0], m, 1e6 * tcd);
-  fprintf(out, "Cell: the worst relative error of the realised e over %d first-touch phases, %%; "
-               "'ref' = dt = t_c / %g.  t_c(v)/dt = frac (v_design/v)^(1/5), x 2^(1/5) on the floor.\n\n",
-          c->phases, c->ref_frac);
+  fprintf(
+      out,
+      "Cell: the worst relative error of the realised e over %d first-touch phases, %%; "
+      "'ref' = dt = t_c / %g.  t_c(v)/dt = frac (v_design/v)^(1/5), x 2^(1/5) on the floor.\n\n",
+      c->phases, c->ref_frac);
   for (int g = 0; g < 2; g++)
     for (int ie = 0; ie < c->ne; ie++) {
       osp_params par = *base;
       par.e = c->e[ie];
       fprintf(out, "  %s, e = %.2f\n  %8s %8s", cases[g].name, par.e, "v [m/s]", "v/v_des");
-      for (int f = 0; f < c->nfrac; f++) fprintf(out, "  frac %-4g", c->fracs[f]);
+      for (int f = 0; f < c->nfrac; f++)
+        fprintf(out, "  frac %-4g", c->fracs[f]);
       fprintf(out, "  %9s  %s\n", "ref", "steps in contact at each frac (mean)");
       for (int iv = 0; iv < c->nv; iv++) {
         double v = c->v[iv] > 0 ? c->v[iv] : v_design;
@@ -353,7 +370,8 @@ static int sphere_tables(const bench_collide_config *c, const osp_params *base, 
           fprintf(out, f < c->nfrac ? "  %+9.3f" : "  %+9.4f", 100.0 * ps.worst);
         }
         fprintf(out, "  ");
-        for (int f = 0; f < c->nfrac; f++) fprintf(out, " %.0f", steps[f]);
+        for (int f = 0; f < c->nfrac; f++)
+          fprintf(out, " %.0f", steps[f]);
         fprintf(out, "\n");
       }
       fprintf(out, "\n");
@@ -361,8 +379,8 @@ static int sphere_tables(const bench_collide_config *c, const osp_params *base, 
   return OSP_OK;
 }
 
-static int trimer_table(const bench_collide_config *c, const osp_params *base, double v_design, FILE *out,
-                        FILE *csv)
+static int trimer_table(const bench_collide_config *c, const osp_params *base, double v_design,
+                        FILE *out, FILE *csv)
 {
   osp_preset_args a;
   osp_preset_defaults(&a);
@@ -399,25 +417,31 @@ static int trimer_table(const bench_collide_config *c, const osp_params *base, d
   osp_hertz h;
   OSP_TRY(osp_hertz_init(&h, base->E, base->nu, 0.5));
   const double tcd = osp_hertz_contact_time(0.5 * m, 0.5 * a.a, h.E_star, v_design);
-  fprintf(out, "Trimer impacts (delta = %.2f a, m = %.4g kg) at v_design = %.3f m/s (the falling body's "
-               "speed, or the pair's relative speed along x), dt = t_c(v_design) / frac, t_c = %.4g us.\n",
-          a.delta, m, v_design, 1e6 * tcd);
-  fprintf(out, "m_eff/m*: effective mass of the first contact alone along its normal over the m* the damping "
-               "uses (k symmetric contacts at once: 1/k).\ne_pred = e of the scaled ODE with alpha "
-               "sqrt(m* / m_eff); e_ref at dt = t_c / %g; vn = normal approach speed.  Cells: worst error of e "
-               "against e_ref over %d phases, %%.\n\n",
+  fprintf(
+      out,
+      "Trimer impacts (delta = %.2f a, m = %.4g kg) at v_design = %.3f m/s (the falling body's "
+      "speed, or the pair's relative speed along x), dt = t_c(v_design) / frac, t_c = %.4g us.\n",
+      a.delta, m, v_design, 1e6 * tcd);
+  fprintf(out,
+          "m_eff/m*: effective mass of the first contact alone along its normal over the m* the "
+          "damping "
+          "uses (k symmetric contacts at once: 1/k).\ne_pred = e of the scaled ODE with alpha "
+          "sqrt(m* / m_eff); e_ref at dt = t_c / %g; vn = normal approach speed.  Cells: worst "
+          "error of e "
+          "against e_ref over %d phases, %%.\n\n",
           c->ref_frac, c->phases);
   for (int ie = 0; ie < c->ne; ie++) {
     osp_params par = *base;
     par.e = c->e[ie];
-    fprintf(out, "  e = %.2f\n  %-22s %5s %6s %7s %8s %8s %8s %8s", par.e, "case", "touch", "vn", "m_eff/m*",
-            "e_pred", "e_ref", "ref/e-1", "E ratio");
-    for (int f = 0; f < c->nfrac; f++) fprintf(out, "  frac %-4g", c->fracs[f]);
+    fprintf(out, "  e = %.2f\n  %-22s %5s %6s %7s %8s %8s %8s %8s", par.e, "case", "touch", "vn",
+            "m_eff/m*", "e_pred", "e_ref", "ref/e-1", "E ratio");
+    for (int f = 0; f < c->nfrac; f++)
+      fprintf(out, "  frac %-4g", c->fracs[f]);
     fprintf(out, "  %s\n", "steps at frac");
     for (int k = 0; k < NCASE; k++) {
       phase_stats ref;
-      OSP_TRY(run_phases(&cs[k], &par, v_design, v_design, c->ref_frac, tcd / c->ref_frac, par.e, c->phases,
-                         "trimer", csv, &ref));
+      OSP_TRY(run_phases(&cs[k], &par, v_design, v_design, c->ref_frac, tcd / c->ref_frac, par.e,
+                         c->phases, "trimer", csv, &ref));
       double meff = ref.first.m_eff / ref.first.m_star;
       if (cs[k].symmetric > 1) meff = 1.0 / cs[k].symmetric;
       char pred[16] = "-";
@@ -428,18 +452,20 @@ static int trimer_table(const bench_collide_config *c, const osp_params *base, d
         OSP_TRY(osp_hertz_restitution(hh.alpha / sqrt(meff), 1, &ep, NULL));
         snprintf(pred, sizeof pred, "%.4f", ep);
       }
-      fprintf(out, "  %-22s %2d/%-2d %6.3f %8.3f %8s %8.4f %+8.3f %8.4f", cs[k].name, ref.first.first_touch,
-              ref.touched_max, ref.first.vn, meff, pred, ref.mean, 100.0 * (ref.mean / par.e - 1.0), ref.energy);
+      fprintf(out, "  %-22s %2d/%-2d %6.3f %8.3f %8s %8.4f %+8.3f %8.4f", cs[k].name,
+              ref.first.first_touch, ref.touched_max, ref.first.vn, meff, pred, ref.mean,
+              100.0 * (ref.mean / par.e - 1.0), ref.energy);
       double steps[BENCH_COLLIDE_MAX];
       for (int f = 0; f < c->nfrac; f++) {
         phase_stats ps;
-        OSP_TRY(run_phases(&cs[k], &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f], ref.mean,
-                           c->phases, "trimer", csv, &ps));
+        OSP_TRY(run_phases(&cs[k], &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f],
+                           ref.mean, c->phases, "trimer", csv, &ps));
         steps[f] = ps.steps;
         fprintf(out, "  %+9.3f", 100.0 * ps.worst);
       }
       fprintf(out, "  ");
-      for (int f = 0; f < c->nfrac; f++) fprintf(out, " %.0f", steps[f]);
+      for (int f = 0; f < c->nfrac; f++)
+        fprintf(out, " %.0f", steps[f]);
       fprintf(out, "%s\n", ref.episodes_max > 1 ? "  (a second contact follows)" : "");
     }
     fprintf(out, "\n");
@@ -467,15 +493,18 @@ static double scaled_restitution(double alpha, double h, double phase, int predi
       a = f > 0.0 ? -f : 0.0;
     }
     u = uh + 0.5 * h * a;
-    if (a != 0.0) touched = 1;
-    else if (touched) return -u;
+    if (a != 0.0)
+      touched = 1;
+    else if (touched)
+      return -u;
   }
   return NAN;
 }
 
 /* The engine's head-on sphere pair against the scaled ODE stepped the engine's way and with a
  * predicted speed in the damping: which part of the error the half-step speed makes. */
-static int scheme_table(const bench_collide_config *c, const osp_params *base, double v_design, FILE *out)
+static int scheme_table(const bench_collide_config *c, const osp_params *base, double v_design,
+                        FILE *out)
 {
   osp_preset_args a;
   osp_preset_defaults(&a);
@@ -483,12 +512,17 @@ static int scheme_table(const bench_collide_config *c, const osp_params *base, d
   OSP_TRY(osp_shape_preset(&sph, "sphere", &a));
   bench_impact_case pair = {"sphere-sphere", &sph, 2, {{1, 0, 0, 0}, {1, 0, 0, 0}}, {0, 0, 0}, 0};
   double e1, s_c;
-  OSP_TRY(osp_hertz_restitution(0.0, 1, &e1, &s_c)); /* scaled elastic duration: t_c = s_c delta0 / v0 */
+  OSP_TRY(osp_hertz_restitution(0.0, 1, &e1,
+                                &s_c)); /* scaled elastic duration: t_c = s_c delta0 / v0 */
   const double m = base->rho * sph.volume;
-  fprintf(out, "Where the error comes from: the head-on sphere pair at v_design (the engine) against the scaled "
-               "collision ODE stepped the engine's way (damping from the half-step speed) and with the speed "
-               "predicted for the full step, u_{n+1/2} + (h/2) a_n (h = %.4f / frac).  Mean error of e over %d "
-               "phases, %%.\n\n",
+  fprintf(out,
+          "Where the error comes from: the head-on sphere pair at v_design (the engine) against "
+          "the scaled "
+          "collision ODE stepped the engine's way (damping from the half-step speed) and with the "
+          "speed "
+          "predicted for the full step, u_{n+1/2} + (h/2) a_n (h = %.4f / frac).  Mean error of e "
+          "over %d "
+          "phases, %%.\n\n",
           s_c, c->phases);
   fprintf(out, "  %5s %6s %10s %12s %12s\n", "e", "frac", "engine", "ODE, engine", "ODE, predict");
   for (int ie = 0; ie < c->ne; ie++) {
@@ -499,16 +533,48 @@ static int scheme_table(const bench_collide_config *c, const osp_params *base, d
     const double tcd = osp_hertz_contact_time(0.5 * m, 0.5 * sph.r[0], h.E_star, v_design);
     for (int f = 0; f < c->nfrac; f++) {
       phase_stats ps;
-      OSP_TRY(run_phases(&pair, &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f], par.e, c->phases,
-                         "sphere", NULL, &ps));
+      OSP_TRY(run_phases(&pair, &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f], par.e,
+                         c->phases, "sphere", NULL, &ps));
       double se = 0.0, sp = 0.0;
       for (int k = 0; k < c->phases; k++) {
         se += scaled_restitution(h.alpha, s_c / c->fracs[f], (k + 0.5) / c->phases, 0) / c->phases;
         sp += scaled_restitution(h.alpha, s_c / c->fracs[f], (k + 0.5) / c->phases, 1) / c->phases;
       }
-      fprintf(out, "  %5.2f %6g %+10.3f %+12.3f %+12.3f\n", par.e, c->fracs[f], 100.0 * (ps.mean / par.e - 1.0),
-              100.0 * (se / par.e - 1.0), 100.0 * (sp / par.e - 1.0));
+      fprintf(out, "  %5.2f %6g %+10.3f %+12.3f %+12.3f\n", par.e, c->fracs[f],
+              100.0 * (ps.mean / par.e - 1.0), 100.0 * (se / par.e - 1.0),
+              100.0 * (sp / par.e - 1.0));
     }
+  }
+  /* the fraction each e needs: scan t_c/dt down from 1000 in steps of 2 % and keep the last
+   * one before the first failure (worst error over 64 phases, or the phase mean, above 1 %) */
+  fprintf(out,
+          "\n  t_c/dt needed for |e/e_req - 1| <= 1%% at every t_c/dt above it (scaled ODE, the "
+          "engine's "
+          "scheme, 64 phases; a scan down from 1000 in steps of 2 %%, floor 5), a sphere pair at "
+          "its design "
+          "speed (the floor needs 2^(-1/5) of it, an impact at speed v (v/v_design)^(1/5) of it):\n"
+          "  %5s %8s %12s %12s\n",
+          "e", "alpha", "worst phase", "phase mean");
+  char buf[32];
+  const double emin[] = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9};
+  for (int ie = 0; ie < 9; ie++) {
+    double alpha, need[2] = {0, 0};
+    OSP_TRY(osp_hertz_alpha(emin[ie], &alpha));
+    int ok[2] = {1, 1};
+    for (double fr = 1000.0; fr >= 5.0 && (ok[0] || ok[1]); fr /= 1.02) {
+      double worst = 0.0, mean = 0.0;
+      for (int k = 0; k < 64; k++) {
+        double err = scaled_restitution(alpha, s_c / fr, (k + 0.5) / 64, 0) / emin[ie] - 1.0;
+        worst = fmax(worst, fabs(err));
+        mean += err / 64;
+      }
+      if (ok[0] && worst > 0.01) ok[0] = 0;
+      if (ok[1] && fabs(mean) > 0.01) ok[1] = 0;
+      for (int w = 0; w < 2; w++)
+        if (ok[w]) need[w] = fr;
+    }
+    fprintf(out, "  %5.2f %8.4f %12.1f %12s\n", emin[ie], alpha, need[0],
+            ok[1] ? "< 5" : (snprintf(buf, sizeof buf, "%.1f", need[1]), buf));
   }
   fprintf(out, "\n");
   return OSP_OK;
@@ -522,13 +588,16 @@ int bench_collide_run(const bench_collide_config *c, FILE *out, FILE *csv)
   osp_params_defaults(&par);
   par.E *= c->stiffness;
   bench_print_config(out, "bench collide", 1);
-  fprintf(out, "  material E = %.4g Pa (x %g), nu = %.2f, rho = %.0f kg/m^3; g = 0 during the impacts\n", par.E,
-          c->stiffness, par.nu, par.rho);
+  fprintf(out,
+          "  material E = %.4g Pa (x %g), nu = %.2f, rho = %.0f kg/m^3; g = 0 during the impacts\n",
+          par.E, c->stiffness, par.nu, par.rho);
   fprintf(out, "  v_design = %.4f m/s%s\n\n", v_design,
-          c->v_design > 0 ? "" : " (free fall from the default 900-trimer pour's column top, seed 1)");
+          c->v_design > 0 ? ""
+                          : " (free fall from the default 900-trimer pour's column top, seed 1)");
   if (csv)
-    fprintf(csv, "geometry,case,e_req,v_m_s,v_over_vdesign,dt_frac,phase,dt_s,e_n,e_over_ereq_minus_1,"
-                 "energy_ratio,vn_m_s,m_eff_over_mstar,steps_contact,touched,first_touch,episodes\n");
+    fprintf(csv,
+            "geometry,case,e_req,v_m_s,v_over_vdesign,dt_frac,phase,dt_s,e_n,e_over_ereq_minus_1,"
+            "energy_ratio,vn_m_s,m_eff_over_mstar,steps_contact,touched,first_touch,episodes\n");
   OSP_TRY(sphere_tables(c, &par, v_design, out, csv));
   OSP_TRY(scheme_table(c, &par, v_design, out));
   OSP_TRY(trimer_table(c, &par, v_design, out, csv));

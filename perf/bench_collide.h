@@ -40,14 +40,16 @@
 typedef struct bench_collide_config {
   double fracs[BENCH_COLLIDE_MAX]; //!< t_c / dt to measure (50 30 20 15 10)
   int nfrac;
-  double e[BENCH_COLLIDE_MAX];     //!< requested restitutions (0.2 0.5 0.9)
+  double e[BENCH_COLLIDE_MAX]; //!< requested restitutions (0.2 0.5 0.9)
   int ne;
-  double v[BENCH_COLLIDE_MAX];     //!< normal approach speeds of the head-on impacts [m/s] (0.01 ... 3, with v_design)
+  double v[BENCH_COLLIDE_MAX]; //!< normal approach speeds of the head-on impacts [m/s] (0.01 ... 3,
+                               //!< with v_design)
   int nv;
-  double v_design;   //!< speed dt is chosen at [m/s]; 0: free fall from the default trimer pour's column top
-  double stiffness;  //!< E scale (0.01, the pour's default)
-  int phases;        //!< first-touch phases within a step (8)
-  double ref_frac;   //!< t_c / dt of the dt -> 0 reference (2000)
+  double v_design;  //!< speed dt is chosen at [m/s]; 0: free fall from the default trimer pour's
+                    //!< column top
+  double stiffness; //!< E scale (0.01, the pour's default)
+  int phases;       //!< first-touch phases within a step (8)
+  double ref_frac;  //!< t_c / dt of the dt -> 0 reference (2000)
 } bench_collide_config;
 
 void bench_collide_defaults(bench_collide_config *c);
@@ -57,24 +59,24 @@ typedef struct bench_impact {
   double e_n;          //!< realised normal restitution of the first contact
   double energy_ratio; //!< kinetic energy after / before the first contact episode
   double vn;           //!< normal approach speed of the first contact [m/s]
-  double m_eff;        //!< effective mass of the first contact along its normal [kg] (one contact alone)
-  double m_star;       //!< the m* the damping uses for it [kg]
-  long steps;          //!< steps with a contact force in the first episode
-  int touched;         //!< contacts in the first episode (the most spheres of one body that touched)
-  int first_touch;     //!< the same at the first step with a force
-  int episodes;        //!< contact episodes seen (the first + any within 3 of its durations after it)
+  double m_eff;  //!< effective mass of the first contact along its normal [kg] (one contact alone)
+  double m_star; //!< the m* the damping uses for it [kg]
+  long steps;    //!< steps with a contact force in the first episode
+  int touched;   //!< contacts in the first episode (the most spheres of one body that touched)
+  int first_touch; //!< the same at the first step with a force
+  int episodes;    //!< contact episodes seen (the first + any within 3 of its durations after it)
 } bench_impact;
 
 /** Geometry of an impact: one body falling onto the floor (nbody 1) or two bodies approaching
  *  along x (nbody 2: body 0 at +v/2, body 1 at -v/2, body 1 displaced by offset[1], offset[2]
  *  in y and z), in orientations q[b] (body -> space). */
 typedef struct bench_impact_case {
-  const char *name;    //!< "apex down", ...
+  const char *name; //!< "apex down", ...
   const osp_shape *shape;
-  int nbody;           //!< 1: floor; 2: pair
-  double q[2][4];      //!< orientations
-  double offset[3];    //!< body 1's lateral offset [m] (pairs)
-  int symmetric;       //!< > 1: that many spheres touch at once, symmetric about the centre of mass
+  int nbody;        //!< 1: floor; 2: pair
+  double q[2][4];   //!< orientations
+  double offset[3]; //!< body 1's lateral offset [m] (pairs)
+  int symmetric;    //!< > 1: that many spheres touch at once, symmetric about the centre of mass
 } bench_impact_case;
 
 /** Run one impact at approach speed v (of the bodies: the falling body's speed, or the

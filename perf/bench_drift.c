@@ -1,0 +1,557 @@
+/** \file bench_drift.c  Energy drift of a bed with the damping off, and the approach speeds and
+ *  static contacts over a pour (see bench_drift.h). */
+#include "bench_drift.h"
+
+#include "bench_bed.h"
+#include "harness.h"
+
+#include "ospack/alloc.h"
+#include "ospack/error.h"
+#include "ospack/hertz.h"
+#include "ospack/insert.h"
+#include "ospack/pour.h"
+#include "ospack/real.h"
+#include "ospack/sim.h"
+#include "ospack/timer.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static inline void min_image(const osp_system *s, double *dx, double *dy)
+{
+  if (!s->periodic) return;
+  *dx -= s->lx * rint(*dx / s->lx);
+  *dy -= s->ly * rint(*dy / s->ly);
+}
+
+double bench_elastic_energy(const osp_system *s, const osp_neigh *nl, long *contacts)
+{
+  const double c43 = (4.0 / 3.0) * s->hertz.E_star;
+  double el = 0.0;
+  long nc = 0;
+  for (int i = 0; i < s->nsph; i++) {
+    for (int k = nl->start[i]; k < nl->start[i + 1]; k++) {
+      int j = nl->list[k];
+      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+      min_image(s, &dx, &dy);
+      double delta = s->r[i] + s->r[j] - sqrt(dx * dx + dy * dy + dz * dz);
+      if (delta <= 0.0) continue;
+      double kn = c43 * sqrt(s->r[i] * s->r[j] / (s->r[i] + s->r[j]));
+      el += 0.4 * kn * delta * delta * sqrt(delta);
+      nc++;
+    }
+    double df = s->r[i] - s->z[i]; /* the floor: R* = r */
+    if (df > 0.0) {
+      el += 0.4 * c43 * sqrt(s->r[i]) * df * df * sqrt(df);
+      nc++;
+    }
+    if (!s->periodic) {
+      double ex = s->x[i] - s->cyl_R, ey = s->y[i] - s->cyl_R;
+      double dw = s->r[i] + sqrt(ex * ex + ey * ey) - s->cyl_R;
+      if (dw > 0.0) {
+        el += 0.4 * c43 * sqrt(s->r[i]) * dw * dw * sqrt(dw);
+        nc++;
+      }
+    }
+  }
+  if (contacts) *contacts = nc;
+  return el;
+}
+
+static double gravitational_energy(const osp_system *s)
+{
+  double pe = 0.0;
+  for (int b = 0; b < s->nbody; b++)
+    pe += s->mass[b] * s->par.g * s->Z[b];
+  return pe;
+}
+
+double bench_total_energy(const osp_system *s, const osp_neigh *nl)
+{
+  return osp_system_kinetic_energy(s) + gravitational_energy(s) + bench_elastic_energy(s, nl, NULL);
+}
+
+/* ---- drift -------------------------------------------------------------------------------- */
+
+void bench_drift_defaults(bench_drift_config *c)
+{
+  memset(c, 0, sizeof *c);
+  const double fr[] = {50, 40, 30, 20, 15, 10};
+  c->nfrac = 6;
+  memcpy(c->fracs, fr, sizeof fr);
+  c->particles = 300;
+  c->box_d = 4.2;
+  c->settle = 1.0;
+  c->t_run = 0.5;
+  c->samples = 200;
+  c->real = 1;
+}
+
+enum { NSTATE = 13 }; /* X Y Z q0 q1 q2 q3 VX VY VZ Lb1 Lb2 Lb3 */
+
+/* A bed: the body states in original order, and what it was made with. */
+typedef struct bed {
+  const char *name;
+  osp_shape shape;
+  int n;
+  double L;         //!< periodic box side [m]
+  double E;         //!< Young's modulus in use [Pa]
+  double t_contact; //!< t_c(v_design) at E [s]
+  double *st;       //!< [NSTATE n]
+} bed;
+
+static int bed_capture(bed *bd, const osp_system *s)
+{
+  bd->n = s->nbody;
+  bd->L = s->lx;
+  bd->st = malloc((size_t)NSTATE * s->nbody * sizeof *bd->st);
+  if (!bd->st) return OSP_ERROR(OSP_ENOMEM, "out of memory for the bed state");
+  for (int b = 0; b < s->nbody; b++) {
+    double *p = bd->st + (size_t)NSTATE * s->id[b];
+    const double v[NSTATE] = {s->X[b],   s->Y[b],   s->Z[b],  s->q0[b], s->q1[b],
+                              s->q2[b],  s->q3[b],  s->VX[b], s->VY[b], s->VZ[b],
+                              s->Lb1[b], s->Lb2[b], s->Lb3[b]};
+    memcpy(p, v, sizeof v);
+  }
+  return OSP_OK;
+}
+
+/* A simulation of the bed at parameters par and time step dt. */
+static int bed_sim(const bed *bd, const osp_params *par, double dt, osp_sim **sim)
+{
+  osp_system *s = NULL;
+  OSP_TRY(osp_system_create(&s, &bd->shape, bd->n, bd->L, bd->L, par));
+  for (int b = 0; b < bd->n; b++) {
+    const double *p = bd->st + (size_t)NSTATE * b;
+    s->X[b] = p[0], s->Y[b] = p[1], s->Z[b] = p[2];
+    s->q0[b] = p[3], s->q1[b] = p[4], s->q2[b] = p[5], s->q3[b] = p[6];
+    s->VX[b] = p[7], s->VY[b] = p[8], s->VZ[b] = p[9];
+    s->Lb1[b] = p[10], s->Lb2[b] = p[11], s->Lb3[b] = p[12];
+  }
+  s->dt = dt;
+  int st = osp_sim_create(sim, s);
+  if (st) osp_system_destroy(&s);
+  return st;
+}
+
+/* The soft bed: a pour at the pour's defaults (E x 0.01, dt_frac 50) of c->particles trimers. */
+static int soft_bed(const bench_drift_config *c, bed *bd, double *v_design, double *seconds)
+{
+  osp_preset_args a;
+  osp_preset_defaults(&a);
+  OSP_TRY(osp_shape_preset(&bd->shape, "trimer", &a));
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config pc;
+  osp_pour_defaults(&pc);
+  pc.particles = c->particles;
+  pc.box_d = c->box_d;
+  pc.t_max = c->settle;
+  pc.phi_points = 20000;
+  osp_pour_result res;
+  osp_sim *sim = NULL;
+  double t0 = osp_wtime();
+  int st = osp_pour_run(&bd->shape, &par, &pc, &res, &sim);
+  if (!sim) return st;
+  osp_error_clear(); /* a bed too thin for the phi slab is still a bed */
+  *seconds = osp_wtime() - t0;
+  bd->name = "soft";
+  bd->E = sim->sys->par.E;
+  bd->t_contact = res.t_contact;
+  *v_design = par.g * res.t_fall; /* the free-fall speed the pour chose dt at */
+  st = bed_capture(bd, sim->sys);
+  osp_sim_destroy(&sim);
+  return st;
+}
+
+/* The real-stiffness bed: the benchmark template (E x 0.01 pour, ramp to the real E), relaxed
+ * with the damping on for 0.02 s. */
+static int real_bed(const bed *soft, double v_design, bed *bd, double *seconds)
+{
+  double t0 = osp_wtime();
+  bench_template_config tc;
+  bench_template_defaults(&tc);
+  tc.particles = soft->n;
+  bench_template t;
+  OSP_TRY(bench_template_pour(&t, &soft->shape, &tc));
+  bd->name = "real E";
+  bd->shape = t.shape;
+  bd->n = t.nbody;
+  bd->L = t.L;
+  osp_params par;
+  osp_params_defaults(&par);
+  bd->E = par.E;
+  bd->st = calloc((size_t)NSTATE * t.nbody, sizeof *bd->st);
+  if (!bd->st) {
+    bench_template_free(&t);
+    return OSP_ERROR(OSP_ENOMEM, "out of memory for the bed state");
+  }
+  for (int b = 0; b < t.nbody; b++) {
+    double *p = bd->st + (size_t)NSTATE * b;
+    p[0] = t.X[b], p[1] = t.Y[b], p[2] = t.Z[b];
+    memcpy(p + 3, t.q + 4 * b, 4 * sizeof(double));
+  }
+  bench_template_free(&t);
+  osp_hertz h;
+  OSP_TRY(osp_hertz_init(&h, par.E, par.nu, par.e));
+  const double m = par.rho * bd->shape.volume;
+  double rmax = 0.0;
+  for (int k = 0; k < bd->shape.n; k++)
+    rmax = fmax(rmax, bd->shape.r[k]);
+  bd->t_contact = osp_hertz_contact_time(0.5 * m, 0.5 * rmax, h.E_star, v_design);
+  osp_sim *sim = NULL;
+  OSP_TRY(bed_sim(bd, &par, bd->t_contact / 50.0, &sim));
+  int st = osp_sim_run(sim, (long)ceil(0.02 / sim->sys->dt));
+  if (!st) st = osp_sim_check(sim, 0.1);
+  if (!st) {
+    free(bd->st);
+    st = bed_capture(bd, sim->sys);
+  }
+  osp_sim_destroy(&sim);
+  *seconds = osp_wtime() - t0;
+  return st;
+}
+
+/* Least-squares slope of y against x. */
+static double slope(const double *x, const double *y, int n)
+{
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (int k = 0; k < n; k++)
+    sx += x[k], sy += y[k], sxx += x[k] * x[k], sxy += x[k] * y[k];
+  double den = n * sxx - sx * sx;
+  return den > 0 ? (n * sxy - sx * sy) / den : 0.0;
+}
+
+static int drift_bed(const bench_drift_config *c, const bed *bd, FILE *out, FILE *csv)
+{
+  osp_params par;
+  osp_params_defaults(&par);
+  par.E = bd->E;
+  par.e = 1.0; /* damping off */
+  const double m = par.rho * bd->shape.volume, mgd = bd->n * m * par.g * bd->shape.d_bounding;
+  double *tk = malloc((size_t)(c->samples + 1) * sizeof *tk),
+         *ek = malloc((size_t)(c->samples + 1) * sizeof *ek);
+  if (!tk || !ek) {
+    free(tk);
+    free(ek);
+    return OSP_ERROR(OSP_ENOMEM, "out of memory for the energy samples");
+  }
+  int st = OSP_OK;
+  for (int f = 0; f < c->nfrac && !st; f++) {
+    const double dt = bd->t_contact / c->fracs[f];
+    osp_sim *sim = NULL;
+    if ((st = bed_sim(bd, &par, dt, &sim)) != OSP_OK) break;
+    osp_system *s = sim->sys;
+    long contacts;
+    const double el0 = bench_elastic_energy(s, sim->nl, &contacts),
+                 ke0 = osp_system_kinetic_energy(s);
+    const double e0 = ke0 + gravitational_energy(s) + el0;
+    const long total = (long)ceil(c->t_run / dt),
+               chunk = total / c->samples > 0 ? total / c->samples : 1;
+    int ns = 0;
+    tk[ns] = 0.0;
+    ek[ns++] = 0.0;
+    double t0 = osp_wtime();
+    const char *fail = NULL;
+    for (long done = 0; done + chunk <= total && ns <= c->samples; done += chunk) {
+      int rs = osp_sim_run(sim, chunk);
+      if (!rs) rs = osp_sim_check(sim, 0.1);
+      if (rs) {
+        fail = "unstable";
+        osp_error_clear();
+        break;
+      }
+      tk[ns] = s->step * dt;
+      ek[ns] = (bench_total_energy(s, sim->nl) - e0) / mgd;
+      if (csv)
+        fprintf(csv, "%s,%g,%.6e,%lld,%.6e,%.10e,%.10e,%.10e,%.10e\n", bd->name, c->fracs[f], dt,
+                (long long)s->step, tk[ns], osp_system_kinetic_energy(s) / mgd,
+                gravitational_energy(s) / mgd, bench_elastic_energy(s, sim->nl, NULL) / mgd,
+                ek[ns]);
+      ns++;
+    }
+    double wall = osp_wtime() - t0;
+    double mx[3] = {0, 0, 0};
+    for (int k = 0; k < ns; k++)
+      for (int q = 0; q < 3; q++)
+        if (tk[k] <= c->t_run * (q == 0 ? 0.25 : q == 1 ? 0.5 : 1.0) * (1 + 1e-9))
+          mx[q] = fmax(mx[q], fabs(ek[k]));
+    double rate = slope(tk, ek, ns); /* N m g d per second */
+    fprintf(out,
+            "  %-7s %5g %8.3f %8ld %7.2f %10.3e %10.3e  %9.2e %9.2e %9.2e  %+10.2e %+10.2e %+10.2e "
+            "%6ld %6.1f%s\n",
+            bd->name, c->fracs[f], 1e6 * dt, (long)s->step, c->t_run, el0 / mgd, ke0 / mgd, mx[0],
+            mx[1], mx[2], rate, rate * mgd / e0, el0 > 0 ? rate * mgd / el0 : 0.0, contacts, wall,
+            fail ? "  unstable" : "");
+    osp_sim_destroy(&sim);
+  }
+  free(tk);
+  free(ek);
+  return st;
+}
+
+int bench_drift_run(const bench_drift_config *c, FILE *out, FILE *csv)
+{
+  bench_print_config(out, "bench drift", bench_threads());
+  bed soft = {0}, real = {0};
+  double v_design = 0.0, sec = 0.0;
+  OSP_TRY(soft_bed(c, &soft, &v_design, &sec));
+  fprintf(out,
+          "  soft bed: %d trimers poured for %.2f s (the pour's defaults: E x 0.01, dt_frac 50), "
+          "box %.1f mm, "
+          "%.1f s; v_design %.3f m/s, t_c %.4g us\n",
+          soft.n, c->settle, 1e3 * soft.L, sec, v_design, 1e6 * soft.t_contact);
+  int st = OSP_OK;
+  if (c->real) {
+    st = real_bed(&soft, v_design, &real, &sec);
+    if (!st)
+      fprintf(out,
+              "  real-E bed: the benchmark template (%d trimers, ramped to E = %.3g Pa), relaxed "
+              "0.02 s with "
+              "e = 0.5, %.1f s; t_c(v_design) %.4g us\n",
+              real.n, real.E, sec, 1e6 * real.t_contact);
+  }
+  fprintf(
+      out,
+      "  then e = 1 (no damping), g = %.2f; energies in units of N m g d (d = %.2f mm); drift = "
+      "least-squares slope of the error over the run\n\n",
+      9.81, 1e3 * soft.shape.d_bounding);
+  if (csv) fprintf(csv, "bed,dt_frac,dt_s,step,t_s,kinetic,gravitational,elastic,error\n");
+  fprintf(out, "  %-7s %5s %8s %8s %7s %10s %10s  %29s  %32s %6s %6s\n", "bed", "frac", "dt [us]",
+          "steps", "t [s]", "E_el(0)", "KE(0)", "max |error| to T/4, T/2, T",
+          "drift /s: N m g d, /E_tot, /E_el", "cont.", "wall");
+  if (!st) st = drift_bed(c, &soft, out, csv);
+  if (!st && c->real) st = drift_bed(c, &real, out, csv);
+  free(soft.st);
+  free(real.st);
+  return st;
+}
+
+/* ---- approach ----------------------------------------------------------------------------- */
+
+void bench_approach_defaults(bench_approach_config *c)
+{
+  memset(c, 0, sizeof *c);
+  c->particles = 900;
+  c->seed = 1;
+  c->dt_frac = 50;
+  c->t_max = 1.5;
+  c->window = 0.05;
+  c->every = 5;
+  const double fr[] = {50, 40, 30, 20, 15, 10};
+  c->nfrac = 6;
+  memcpy(c->fracs, fr, sizeof fr);
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+typedef struct speeds {
+  double *v;
+  long n, cap;
+} speeds;
+
+static int speeds_add(speeds *sp, double v)
+{
+  if (sp->n == sp->cap) {
+    long cap = sp->cap ? 2 * sp->cap : 4096;
+    double *nv = realloc(sp->v, (size_t)cap * sizeof *nv);
+    if (!nv) return OSP_ERROR(OSP_ENOMEM, "out of memory for the impact speeds");
+    sp->v = nv;
+    sp->cap = cap;
+  }
+  sp->v[sp->n++] = v;
+  return OSP_OK;
+}
+
+/* Impacts within the next `horizon` seconds: listed pairs and floor contacts that close at vn
+ * and are less than vn x horizon apart. */
+static int look(const osp_system *s, const osp_neigh *nl, double horizon, speeds *sp)
+{
+  for (int i = 0; i < s->nsph; i++) {
+    for (int k = nl->start[i]; k < nl->start[i + 1]; k++) {
+      int j = nl->list[k];
+      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+      min_image(s, &dx, &dy);
+      double d = sqrt(dx * dx + dy * dy + dz * dz), gap = d - s->r[i] - s->r[j];
+      if (gap <= 0.0) continue;
+      double vn =
+          ((s->vx[j] - s->vx[i]) * dx + (s->vy[j] - s->vy[i]) * dy + (s->vz[j] - s->vz[i]) * dz) /
+          d;
+      if (vn > 0.0 && gap < vn * horizon) OSP_TRY(speeds_add(sp, vn));
+    }
+    double gap = s->z[i] - s->r[i], vn = -s->vz[i];
+    if (gap > 0.0 && vn > 0.0 && gap < vn * horizon) OSP_TRY(speeds_add(sp, vn));
+  }
+  return OSP_OK;
+}
+
+/* The stiffest static oscillation: the linearised stiffness k = (3/2) kn delta^{1/2} of each
+ * contact, omega^2 = k / m* of the stiffest single contact, and the Gershgorin bound
+ * 2 max_b sum_c k_c / m_b; the deepest overlap / radius. */
+static void static_contacts(const osp_system *s, const osp_neigh *nl, double *w_single,
+                            double *w_bound, double *deepest, double *ksum)
+{
+  const double c43 = (4.0 / 3.0) * s->hertz.E_star;
+  double ws = 0.0, dp = 0.0;
+  for (int b = 0; b < s->nbody; b++)
+    ksum[b] = 0.0;
+  for (int i = 0; i < s->nsph; i++) {
+    for (int k = nl->start[i]; k < nl->start[i + 1]; k++) {
+      int j = nl->list[k];
+      double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+      min_image(s, &dx, &dy);
+      double delta = s->r[i] + s->r[j] - sqrt(dx * dx + dy * dy + dz * dz);
+      if (delta <= 0.0) continue;
+      double kl = 1.5 * c43 * sqrt(s->r[i] * s->r[j] / (s->r[i] + s->r[j])) * sqrt(delta);
+      ksum[s->body[i]] += kl;
+      ksum[s->body[j]] += kl;
+      ws = fmax(ws, kl * (s->invm[i] + s->invm[j]));
+      dp = fmax(dp, delta / fmin(s->r[i], s->r[j]));
+    }
+    double df = s->r[i] - s->z[i];
+    if (df > 0.0) {
+      double kl = 1.5 * c43 * sqrt(s->r[i]) * sqrt(df);
+      ksum[s->body[i]] += kl;
+      ws = fmax(ws, kl * s->invm[i]);
+      dp = fmax(dp, df / s->r[i]);
+    }
+  }
+  double wb = 0.0;
+  for (int b = 0; b < s->nbody; b++)
+    wb = fmax(wb, 2.0 * ksum[b] / s->mass[b]);
+  *w_single = sqrt(ws);
+  *w_bound = sqrt(wb);
+  *deepest = dp;
+}
+
+int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
+{
+  bench_print_config(out, "bench approach", bench_threads());
+  osp_preset_args a;
+  osp_preset_defaults(&a);
+  osp_shape sh;
+  OSP_TRY(osp_shape_preset(&sh, "trimer", &a));
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config pc;
+  osp_pour_defaults(&pc);
+  par.E *= pc.stiffness;
+  par.dt_frac = c->dt_frac;
+  /* the insertion and the time step of pour.c */
+  const double box = pc.box_d * sh.d_volume;
+  osp_system *s = NULL;
+  OSP_TRY(osp_system_create(&s, &sh, c->particles, box, box, &par));
+  double ztop = 0.0;
+  int st =
+      osp_insert_column(s, sh.volume, s->bound_r + 2.0 * s->rmax, pc.phi_column, c->seed, &ztop);
+  if (st) {
+    osp_system_destroy(&s);
+    return st;
+  }
+  const double m = s->mass[0], v_design = sqrt(2.0 * par.g * ztop);
+  const double tc = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, v_design);
+  const double dt = tc / par.dt_frac, mgd = m * par.g * sh.d_bounding;
+  s->dt = dt;
+  osp_sim *sim = NULL;
+  if ((st = osp_sim_create(&sim, s)) != OSP_OK) {
+    osp_system_destroy(&s);
+    return st;
+  }
+  double *ksum = malloc((size_t)s->nbody * sizeof *ksum);
+  speeds sp = {0};
+  if (!ksum) st = OSP_ERROR(OSP_ENOMEM, "out of memory");
+  fprintf(out,
+          "  pour: %d trimers, box %.1f mm, E x %g, column top %.1f mm, v_design %.3f m/s, t_c "
+          "%.4g us, "
+          "dt = t_c / %g = %.4g us; impacts looked for every %d steps\n\n",
+          c->particles, 1e3 * box, pc.stiffness, 1e3 * ztop, v_design, 1e6 * tc, par.dt_frac,
+          1e6 * dt, c->every);
+  fprintf(out, "  %6s %7s %7s %7s %7s %7s %9s %8s %8s %7s %9s %9s %9s\n", "t [s]", "impacts",
+          "v_max", "v_99", "v_50", "v>vdes", "KE/mgd", "contacts", "deepest", "w_1 dt",
+          "w_bound dt", "tc(vmax)", "pi/w_bnd");
+  fprintf(out, "  %6s %7s %7s %7s %7s %7s %9s %8s %8s %7s %9s %9s %9s\n", "", "", "[m/s]", "[m/s]",
+          "[m/s]", "", "", "", "[r]", "", "", "[us]", "[us]");
+  if (csv)
+    fprintf(csv, "t_s,impacts,v_max,v_99,v_50,above_v_design,ke_per_mgd,contacts,deepest_over_r,"
+                 "omega_single,"
+                 "omega_bound,tc_vmax_s,dt_s\n");
+  const long per_window = (long)ceil(c->window / dt), total = (long)ceil(c->t_max / dt);
+  double fixed_steps = 0.0, adapt[BENCH_DRIFT_MAX] = {0}, adapt_v[BENCH_DRIFT_MAX] = {0};
+  double w_all = 0.0, v_all = 0.0;
+  long above_all = 0, impacts_all = 0;
+  double t_wall = osp_wtime();
+  for (long done = 0; done < total && !st;) {
+    const long w0 = done;
+    sp.n = 0;
+    long goal = done + per_window < total ? done + per_window : total;
+    while (done < goal && !st) {
+      long k = goal - done < c->every ? goal - done : c->every;
+      st = osp_sim_run(sim, k);
+      done += k;
+      if (!st) st = look(s, sim->nl, c->every * dt, &sp);
+    }
+    if (!st) st = osp_sim_check(sim, pc.max_overlap);
+    if (st) break;
+    qsort(sp.v, (size_t)sp.n, sizeof *sp.v, cmp_double);
+    double vmax = sp.n ? sp.v[sp.n - 1] : 0.0, v99 = sp.n ? sp.v[(long)(0.99 * (sp.n - 1))] : 0.0;
+    double v50 = sp.n ? sp.v[(sp.n - 1) / 2] : 0.0;
+    long above = 0;
+    for (long q = 0; q < sp.n; q++)
+      above += sp.v[q] > v_design;
+    double w1, wb, deep;
+    static_contacts(s, sim->nl, &w1, &wb, &deep, ksum);
+    long contacts;
+    bench_elastic_energy(s, sim->nl, &contacts);
+    double tcv =
+        vmax > 0 ? osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, vmax) : INFINITY;
+    double ke = osp_system_kinetic_energy(s) / s->nbody / mgd, t = done * dt;
+    fprintf(out, "  %6.3f %7ld %7.3f %7.3f %7.3f %7ld %9.2e %8ld %8.4f %7.4f %9.4f %9.1f %9.1f\n",
+            t, sp.n, vmax, v99, v50, above, ke, contacts, deep, w1 * dt, wb * dt, 1e6 * tcv,
+            1e6 * OSP_PI / wb);
+    if (csv)
+      fprintf(csv, "%.6f,%ld,%.6e,%.6e,%.6e,%ld,%.6e,%ld,%.6e,%.6e,%.6e,%.6e,%.6e\n", t, sp.n, vmax,
+              v99, v50, above, ke, contacts, deep, w1, wb, tcv, dt);
+    /* the steps of this window at a dt re-chosen from its own largest approach speed and its
+     * stiffest static oscillation, for each resolution; and from the speed alone */
+    double span = (goal - w0) * dt;
+    fixed_steps += span / dt;
+    for (int f = 0; f < c->nfrac; f++) {
+      double lim = fmin(tcv, OSP_PI / wb);
+      adapt[f] += span / (lim / c->fracs[f]);
+      adapt_v[f] += span / (tcv / c->fracs[f]);
+    }
+    w_all = fmax(w_all, wb);
+    v_all = fmax(v_all, vmax);
+    above_all += above;
+    impacts_all += sp.n;
+  }
+  t_wall = osp_wtime() - t_wall;
+  if (!st) {
+    fprintf(
+        out,
+        "\n  %ld impacts in %.2f s, the fastest at %.3f m/s (%.2f v_design), %ld above v_design; "
+        "stiffest static bound w dt = %.4f; %.1f s wall\n",
+        impacts_all, c->t_max, v_all, v_all / v_design, above_all, w_all * dt, t_wall);
+    fprintf(out, "  w_1: the stiffest single contact, sqrt(k/m*); w_bound: 2 max_b sum_c k_c / m_b "
+                 "(Gershgorin); "
+                 "k = (3/2) kn delta^(1/2)\n");
+    fprintf(out,
+            "  steps of this pour at a dt re-chosen each window (hindsight: that window's v_max), "
+            "over %.0f "
+            "steps at the fixed dt = t_c(v_design) / %g:\n",
+            fixed_steps, par.dt_frac);
+    fprintf(out, "  %6s %16s %22s\n", "frac", "t_c(v_max) alone", "min(t_c, pi/w_bound)");
+    for (int f = 0; f < c->nfrac; f++)
+      fprintf(out, "  %6g %9.0f (%4.2f) %14.0f (%4.2f)\n", c->fracs[f], adapt_v[f],
+              adapt_v[f] / fixed_steps, adapt[f], adapt[f] / fixed_steps);
+  }
+  free(sp.v);
+  free(ksum);
+  osp_sim_destroy(&sim);
+  return st;
+}

@@ -133,7 +133,7 @@ int bench_drift_main(int argc, char **argv)
   int bad = cli_parse(cmd, argc, argv, 1, opts, (int)(sizeof opts / sizeof opts[0]), NULL, 0, NULL,
                       "[options]");
   if (bad < 0) return 0;
-  if (fracs) bad += parse_list(cmd, "fracs", fracs, 2, 1e5, c.fracs, BENCH_DRIFT_MAX, &c.nfrac);
+  if (fracs) bad += parse_list(cmd, "fracs", fracs, 0.5, 1e5, c.fracs, BENCH_DRIFT_MAX, &c.nfrac);
   if (bad) return 1;
   c.particles = (int)particles;
   c.samples = (int)samples;
@@ -151,7 +151,8 @@ int bench_approach_main(int argc, char **argv)
   bench_approach_config c;
   bench_approach_defaults(&c);
   const char *fracs = NULL, *csv = NULL;
-  long particles = c.particles, seed = (long)c.seed, every = c.every;
+  long particles = c.particles, seed = (long)c.seed, every = c.every, phi_points = c.phi_points;
+  int adaptive = 0;
   cli_opt opts[] = {
       {"particles", 'N', CLI_INT, &particles, 20, 100000, "N", "trimers poured [900]", 0},
       {"seed", 's', CLI_INT, &seed, 0, 2147483647, "S", "insertion seed [1]", 0},
@@ -163,6 +164,10 @@ int bench_approach_main(int argc, char **argv)
        "steps between looks at the approaching pairs [5]", 0},
       {"fracs", 0, CLI_STRING, &fracs, 0, -1, "LIST",
        "resolutions for the re-chosen dt [50,40,30,20,15,10]", 0},
+      {"adaptive", 0, CLI_FLAG, &adaptive, 0, -1, NULL,
+       "re-choose dt after every look: t_c(2 x the fastest sphere) / dt-frac", 0},
+      {"phi-points", 0, CLI_INT, &phi_points, 0, 100000000, "P",
+       "Sobol points for phi at the end (0 none) [4000000]", 0},
       {"csv", 0, CLI_STRING, &csv, 0, -1, "FILE", "write one line per window as CSV", 0},
   };
   int bad = cli_parse(cmd, argc, argv, 1, opts, (int)(sizeof opts / sizeof opts[0]), NULL, 0, NULL,
@@ -173,6 +178,8 @@ int bench_approach_main(int argc, char **argv)
   c.particles = (int)particles;
   c.seed = (uint64_t)seed;
   c.every = (int)every;
+  c.adaptive = adaptive;
+  c.phi_points = phi_points;
   if (cli_check_only) return 0;
   osp_afile af;
   if (open_csv(cmd, csv, &af)) return 1;

@@ -9,6 +9,7 @@
 #include "ospack/error.h"
 #include "ospack/hertz.h"
 #include "ospack/insert.h"
+#include "ospack/phi.h"
 #include "ospack/pour.h"
 #include "ospack/real.h"
 #include "ospack/sim.h"
@@ -339,6 +340,8 @@ void bench_approach_defaults(bench_approach_config *c)
   c->t_max = 1.5;
   c->window = 0.05;
   c->every = 5;
+  c->adaptive = 0;
+  c->phi_points = 4000000;
   const double fr[] = {50, 40, 30, 20, 15, 10};
   c->nfrac = 6;
   memcpy(c->fracs, fr, sizeof fr);
@@ -453,8 +456,8 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
     osp_system_destroy(&s);
     return st;
   }
-  const double m = s->mass[0], v_design = sqrt(2.0 * par.g * ztop);
-  const double tc = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, v_design);
+  const double m = s->mass[0], v_design = sqrt(2.0 * par.g * ztop), Es = s->hertz.E_star;
+  const double tc = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, v_design);
   const double dt = tc / par.dt_frac, mgd = m * par.g * sh.d_bounding;
   s->dt = dt;
   osp_sim *sim = NULL;
@@ -466,36 +469,81 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
   speeds sp = {0};
   if (!ksum) st = OSP_ERROR(OSP_ENOMEM, "out of memory");
   fprintf(out,
-          "  pour: %d trimers, box %.1f mm, E x %g, column top %.1f mm, v_design %.3f m/s, t_c "
-          "%.4g us, "
-          "dt = t_c / %g = %.4g us; impacts looked for every %d steps\n\n",
+          "  pour: %d trimers, box %.1f mm, E x %g, column top %.1f mm, v_design %.3f m/s, "
+          "t_c %.4g us, dt = t_c / %g = %.4g us; impacts looked for every %d steps\n\n",
           c->particles, 1e3 * box, pc.stiffness, 1e3 * ztop, v_design, 1e6 * tc, par.dt_frac,
           1e6 * dt, c->every);
-  fprintf(out, "  %6s %7s %7s %7s %7s %7s %9s %8s %8s %7s %9s %9s %9s\n", "t [s]", "impacts",
-          "v_max", "v_99", "v_50", "v>vdes", "KE/mgd", "contacts", "deepest", "w_1 dt",
-          "w_bound dt", "tc(vmax)", "pi/w_bnd");
-  fprintf(out, "  %6s %7s %7s %7s %7s %7s %9s %8s %8s %7s %9s %9s %9s\n", "", "", "[m/s]", "[m/s]",
-          "[m/s]", "", "", "", "[r]", "", "", "[us]", "[us]");
+  static const char *const head[2][14] = {
+      {"t [s]", "impacts", "v_max", "v_99", "v_50", "v>vdes", "2|v|max", "KE/mgd", "contacts",
+       "deepest", "w_1 dt", "w_bnd dt", "tc(vmax)", "pi/w_bnd"},
+      {"", "", "[m/s]", "[m/s]", "[m/s]", "", "[m/s]", "", "", "[r]", "", "", "[us]", "[us]"}};
+  for (int h = 0; h < 2; h++)
+    fprintf(out, "  %6s %7s %7s %7s %7s %7s %7s %9s %8s %8s %7s %8s %9s %9s\n", head[h][0],
+            head[h][1], head[h][2], head[h][3], head[h][4], head[h][5], head[h][6], head[h][7],
+            head[h][8], head[h][9], head[h][10], head[h][11], head[h][12], head[h][13]);
   if (csv)
-    fprintf(csv, "t_s,impacts,v_max,v_99,v_50,above_v_design,ke_per_mgd,contacts,deepest_over_r,"
-                 "omega_single,"
-                 "omega_bound,tc_vmax_s,dt_s\n");
-  const long per_window = (long)ceil(c->window / dt), total = (long)ceil(c->t_max / dt);
-  double fixed_steps = 0.0, adapt[BENCH_DRIFT_MAX] = {0}, adapt_v[BENCH_DRIFT_MAX] = {0};
-  double w_all = 0.0, v_all = 0.0;
-  long above_all = 0, impacts_all = 0;
+    fprintf(csv, "t_s,impacts,v_max,v_99,v_50,above_v_design,twice_max_sphere_speed,ke_per_mgd,"
+                 "contacts,deepest_over_r,omega_single,omega_bound,tc_vmax_s,dt_s\n");
+  /* the pour's stop rule: every check_every steps of the fixed dt (the same simulated time with
+   * a re-chosen dt), settled when t > t_fall and KE per particle < ke_threshold m g d, else at
+   * t >= t_max; table rows every whole number of checks nearest `window` */
+  const double t_check = pc.check_every * dt, t_fall = sqrt(2.0 * ztop / par.g);
+  const double ke_thr = pc.ke_threshold * mgd;
+  const long per_window = lround(fmax(1.0, c->window / t_check));
+  double fixed_steps = 0.0, w_all = 0.0, v_all = 0.0, t = 0.0;
+  double adapt[BENCH_DRIFT_MAX] = {0}, adapt_v[BENCH_DRIFT_MAX] = {0},
+         adapt_c[BENCH_DRIFT_MAX] = {0};
+  long above_all = 0, impacts_all = 0, beyond = 0, checks = 0;
+  /* a causal bound on the approach speeds of the next chunk: twice the fastest sphere at a look,
+   * plus what gravity adds to both over three chunks */
+  const double g_add = 2.0 * par.g * 3.0 * c->every * dt;
+  double bound = g_add, beyond_worst = 0.0, dt_min = INFINITY, dt_max = 0.0;
+  int settled = 0, stop = 0;
   double t_wall = osp_wtime();
-  for (long done = 0; done < total && !st;) {
-    const long w0 = done;
+  while (!stop && !st) {
+    const double w0 = t;
+    double wbound = 0.0;
     sp.n = 0;
-    long goal = done + per_window < total ? done + per_window : total;
-    while (done < goal && !st) {
-      long k = goal - done < c->every ? goal - done : c->every;
-      st = osp_sim_run(sim, k);
-      done += k;
-      if (!st) st = look(s, sim->nl, c->every * dt, &sp);
+    for (long q = 0; q < per_window && !stop && !st; q++) {
+      const double t_end = (checks + 1) * t_check;
+      while (t < t_end * (1.0 - 1e-12) && !st) {
+        long k = c->every;
+        if (!c->adaptive) { /* the fixed dt: exactly check_every steps per check */
+          long left = (checks + 1) * (long)pc.check_every - (long)s->step;
+          k = left < k ? left : k;
+        }
+        const double h = s->dt;
+        st = osp_sim_run(sim, k);
+        t += k * h;
+        long before = sp.n;
+        if (!st) st = look(s, sim->nl, c->every * h, &sp);
+        /* the chunk just run, had dt been re-chosen at the look before it */
+        const double tcb = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, bound);
+        for (int f = 0; f < c->nfrac; f++)
+          adapt_c[f] += k * h / (tcb / c->fracs[f]);
+        for (long i = before; i < sp.n; i++)
+          if (sp.v[i] > bound) {
+            beyond++;
+            beyond_worst = fmax(beyond_worst, sp.v[i] / bound);
+          }
+        double vs = 0.0;
+        for (int i = 0; i < s->nsph; i++)
+          vs = fmax(vs, s->vx[i] * s->vx[i] + s->vy[i] * s->vy[i] + s->vz[i] * s->vz[i]);
+        bound = 2.0 * sqrt(vs) + g_add;
+        wbound = fmax(wbound, bound);
+        if (c->adaptive) { /* the next chunk at t_c(bound) / frac */
+          s->dt = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, bound) / par.dt_frac;
+          dt_min = fmin(dt_min, s->dt);
+          dt_max = fmax(dt_max, s->dt);
+        }
+      }
+      checks++;
+      if (!st) st = osp_sim_check(sim, pc.max_overlap);
+      if (st) break;
+      double kep = osp_system_kinetic_energy(s) / s->nbody;
+      if (t > t_fall && kep < ke_thr) settled = stop = 1;
+      if (t >= c->t_max) stop = 1;
     }
-    if (!st) st = osp_sim_check(sim, pc.max_overlap);
     if (st) break;
     qsort(sp.v, (size_t)sp.n, sizeof *sp.v, cmp_double);
     double vmax = sp.n ? sp.v[sp.n - 1] : 0.0, v99 = sp.n ? sp.v[(long)(0.99 * (sp.n - 1))] : 0.0;
@@ -507,22 +555,21 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
     static_contacts(s, sim->nl, &w1, &wb, &deep, ksum);
     long contacts;
     bench_elastic_energy(s, sim->nl, &contacts);
-    double tcv =
-        vmax > 0 ? osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, vmax) : INFINITY;
-    double ke = osp_system_kinetic_energy(s) / s->nbody / mgd, t = done * dt;
-    fprintf(out, "  %6.3f %7ld %7.3f %7.3f %7.3f %7ld %9.2e %8ld %8.4f %7.4f %9.4f %9.1f %9.1f\n",
-            t, sp.n, vmax, v99, v50, above, ke, contacts, deep, w1 * dt, wb * dt, 1e6 * tcv,
+    double tcv = vmax > 0 ? osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, vmax) : INFINITY;
+    double ke = osp_system_kinetic_energy(s) / s->nbody / mgd;
+    fprintf(out,
+            "  %6.3f %7ld %7.3f %7.3f %7.3f %7ld %7.3f %9.2e %8ld %8.4f %7.4f %8.4f %9.1f %9.1f\n",
+            t, sp.n, vmax, v99, v50, above, wbound, ke, contacts, deep, w1 * dt, wb * dt, 1e6 * tcv,
             1e6 * OSP_PI / wb);
     if (csv)
-      fprintf(csv, "%.6f,%ld,%.6e,%.6e,%.6e,%ld,%.6e,%ld,%.6e,%.6e,%.6e,%.6e,%.6e\n", t, sp.n, vmax,
-              v99, v50, above, ke, contacts, deep, w1, wb, tcv, dt);
-    /* the steps of this window at a dt re-chosen from its own largest approach speed and its
-     * stiffest static oscillation, for each resolution; and from the speed alone */
-    double span = (goal - w0) * dt;
+      fprintf(csv, "%.6f,%ld,%.6e,%.6e,%.6e,%ld,%.6e,%.6e,%ld,%.6e,%.6e,%.6e,%.6e,%.6e\n", t, sp.n,
+              vmax, v99, v50, above, wbound, ke, contacts, deep, w1, wb, tcv, s->dt);
+    /* the steps of this window at a dt re-chosen from its own (hindsight) largest approach
+     * speed, alone and capped by its stiffest static oscillation, for each resolution */
+    const double span = t - w0;
     fixed_steps += span / dt;
     for (int f = 0; f < c->nfrac; f++) {
-      double lim = fmin(tcv, OSP_PI / wb);
-      adapt[f] += span / (lim / c->fracs[f]);
+      adapt[f] += span / (fmin(tcv, OSP_PI / wb) / c->fracs[f]);
       adapt_v[f] += span / (tcv / c->fracs[f]);
     }
     w_all = fmax(w_all, wb);
@@ -532,23 +579,39 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
   }
   t_wall = osp_wtime() - t_wall;
   if (!st) {
-    fprintf(
-        out,
-        "\n  %ld impacts in %.2f s, the fastest at %.3f m/s (%.2f v_design), %ld above v_design; "
-        "stiffest static bound w dt = %.4f; %.1f s wall\n",
-        impacts_all, c->t_max, v_all, v_all / v_design, above_all, w_all * dt, t_wall);
-    fprintf(out, "  w_1: the stiffest single contact, sqrt(k/m*); w_bound: 2 max_b sum_c k_c / m_b "
-                 "(Gershgorin); "
-                 "k = (3/2) kn delta^(1/2)\n");
     fprintf(out,
-            "  steps of this pour at a dt re-chosen each window (hindsight: that window's v_max), "
-            "over %.0f "
-            "steps at the fixed dt = t_c(v_design) / %g:\n",
-            fixed_steps, par.dt_frac);
-    fprintf(out, "  %6s %16s %22s\n", "frac", "t_c(v_max) alone", "min(t_c, pi/w_bound)");
-    for (int f = 0; f < c->nfrac; f++)
-      fprintf(out, "  %6g %9.0f (%4.2f) %14.0f (%4.2f)\n", c->fracs[f], adapt_v[f],
-              adapt_v[f] / fixed_steps, adapt[f], adapt[f] / fixed_steps);
+            "\n  %ld impacts in %.2f s, the fastest at %.3f m/s (%.2f v_design), %ld above "
+            "v_design; stiffest static bound w dt = %.4f; %.1f s wall\n",
+            impacts_all, c->t_max, v_all, v_all / v_design, above_all, w_all * dt, t_wall);
+    fprintf(out,
+            "  w_1: the stiffest single contact, sqrt(k / m*); w_bnd: sqrt(2 max_b sum_c k_c / "
+            "m_b) (Gershgorin); k = (3/2) kn delta^(1/2)\n");
+    fprintf(out,
+            "  2|v|max: twice the fastest sphere at a look + 2 g x 3 chunks, a bound on the next "
+            "chunk's approach speeds; %ld impacts exceeded the bound of the look before them "
+            "(worst %.2fx)\n",
+            beyond, beyond_worst);
+    if (c->adaptive)
+      fprintf(out, "  dt re-chosen after every look as t_c(2|v|max) / %g: %.4g to %.4g us\n",
+              par.dt_frac, 1e6 * dt_min, 1e6 * dt_max);
+    else {
+      fprintf(out,
+              "  steps of this pour with dt re-chosen as t_c(v) / frac, against %.0f at the fixed "
+              "dt = t_c(v_design) / %g (ratio in brackets):\n",
+              fixed_steps, par.dt_frac);
+      fprintf(out, "  %6s %22s %22s %26s\n", "frac", "v = 2|v|max (causal)", "v = window's v_max",
+              "same, dt <= pi/w_bnd/frac");
+      for (int f = 0; f < c->nfrac; f++)
+        fprintf(out, "  %6g %15.0f (%4.2f) %15.0f (%4.2f) %19.0f (%4.2f)\n", c->fracs[f],
+                adapt_c[f], adapt_c[f] / fixed_steps, adapt_v[f], adapt_v[f] / fixed_steps,
+                adapt[f], adapt[f] / fixed_steps);
+    }
+    osp_phi_result phi = {0};
+    if (c->phi_points > 0) st = osp_phi_measure(s, sh.volume, sh.d_bounding, c->phi_points, &phi);
+    if (!st)
+      fprintf(out, "\nresult: seed %llu dt_frac %g %s steps %lld t %.4f %s phi %.6f phi_com %.6f\n",
+              (unsigned long long)c->seed, par.dt_frac, c->adaptive ? "adaptive" : "fixed",
+              (long long)s->step, t, settled ? "settled" : "t_max", phi.phi, phi.phi_com);
   }
   free(sp.v);
   free(ksum);

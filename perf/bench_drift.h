@@ -15,17 +15,21 @@
  * walk grows by sqrt 2), and the least-squares drift rate, also relative to the total energy
  * and to the elastic energy.
  *
- * approach: the default 900-trimer pour (the insertion and dt of pour.c, E x 0.01) stepped in
- * chunks of `every` steps; after each chunk every listed pair and floor contact that closes at
- * speed vn and will touch within the next chunk (0 < gap < vn x every x dt) counts as an impact
- * at vn.  Per window of simulated time: impacts, their largest and 99th-percentile speed, and at
- * the window's end the contacts, the deepest overlap and the stiffest static oscillation: the
- * linearised contact stiffness k = (3/2) kn delta^{1/2} (omega^2 = k / m* for one contact) and
+ * approach: the default 900-trimer pour (the insertion, dt and stop rule of pour.c, E x 0.01)
+ * stepped in chunks of `every` steps; after each chunk every listed pair and floor contact that
+ * closes at speed vn and will touch within the next chunk (0 < gap < vn x every x dt) counts as an
+ * impact at vn.  Per window of simulated time: impacts, their largest and 99th-percentile speed,
+ * and at the window's end the contacts, the deepest overlap and the stiffest static oscillation:
+ * the linearised contact stiffness k = (3/2) kn delta^{1/2} (omega^2 = k / m* for one contact) and
  * the Gershgorin bound omega^2 <= 2 max_b sum_c k_c / m_b on the bed's highest translational
  * mode.  A contact of impact speed v lasts t_c(v) ~ pi / omega_eq; resolving it and the static
  * oscillations alike with `frac` steps needs dt <= min(t_c(v_max), pi / omega_max) / frac: the
  * table gives the steps that a dt re-chosen from each window's (known-after-the-fact) largest
- * approach speed would have taken. */
+ * approach speed would have taken, and those of a causal rule: after each look, the next chunk's
+ * approach speeds are bounded by 2 |v|max (the fastest sphere) + 2 g x 3 chunks, and dt could be
+ * t_c(that bound) / frac.  With `adaptive` the pour steps so (pour.c's stop rule, checked at the
+ * same simulated times), and its phi is measured: the experiment that says whether the rule is
+ * safe for phi. */
 #ifndef OSPACK_PERF_BENCH_DRIFT_H
 #define OSPACK_PERF_BENCH_DRIFT_H
 
@@ -70,6 +74,8 @@ typedef struct bench_approach_config {
   int every;                     //!< steps between looks at the approaching pairs (5)
   double fracs[BENCH_DRIFT_MAX]; //!< resolutions for the re-chosen dt (50 40 30 20 15 10)
   int nfrac;
+  int adaptive;    //!< 1: step with dt re-chosen after every look, t_c(2 |v|max) / dt_frac (0)
+  long phi_points; //!< Sobol points for phi at the end (0: none) (4e6)
 } bench_approach_config;
 
 void bench_approach_defaults(bench_approach_config *c);

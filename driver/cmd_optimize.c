@@ -138,7 +138,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
       {"box-d", 0, CLI_REAL, &c.pour.box_d, 1, 1000, "X", "box side in volume-equivalent diameters [7.2]", 0},
       {"ke-threshold", 0, CLI_REAL, &c.pour.ke_threshold, 0, 1, "X", "settled when KE/particle < X m g d [1e-06]", 0},
       {"restitution", 'e', CLI_REAL, &c.par.e, 0.01, 1, "E", "coefficient of restitution [0.5]", 0},
-      {"dt-frac", 0, CLI_REAL, &c.par.dt_frac, 5, 1e4, "X", "time step = contact time / X [50]", 0},
+      {"dt-frac", 0, CLI_REAL, &c.par.dt_frac, 5, 1e4, "X", "time step = contact time / X [20]", 0},
       {"check-every", 0, CLI_INT, &check, 1, 1e7, "STEPS", "steps between settling checks [500]", 0},
       {"quiet", 'q', CLI_FLAG, &quiet, 0, 0, NULL, "no progress line per generation", 0},
   };

@@ -53,7 +53,7 @@ void pour_arg_options(pour_arg *pa, cli_opt *o)
       {"density", 0, CLI_REAL, &par->rho, 1, 1e5, "RHO", "density [kg/m^3] [1180]", 0},
       {"restitution", 'e', CLI_REAL, &par->e, 0.01, 1, "E", "coefficient of restitution [0.5]", 0},
       {"gravity", 'g', CLI_REAL, &par->g, 0.01, 1000, "G", "gravity [m/s^2] [9.81]", 0},
-      {"dt-frac", 0, CLI_REAL, &par->dt_frac, 5, 1e4, "X", "time step = contact time / X [50]", 0},
+      {"dt-frac", 0, CLI_REAL, &par->dt_frac, 5, 1e4, "X", "time step = contact time / X [20]", 0},
       {"column-phi", 0, CLI_REAL, &cfg->phi_column, 0.01, 0.45, "X",
        "packing fraction of the insertion column [0.25]", 0},
       {"ke-threshold", 0, CLI_REAL, &cfg->ke_threshold, 0, 1, "X",

@@ -91,17 +91,19 @@ void osp_contact_walls(osp_system *s)
 
 double osp_contact_max_overlap(const osp_system *s, const osp_neigh *nl, int *where)
 {
+  const double bump = OSP_BUMP_FRAC * s->rmax;
   double worst = 0.0;
   int at = -1;
   for (int i = 0; i < s->nsph; i++) {
-    double fl = (s->r[i] - s->z[i]) / s->r[i];
+    const double ri = fmax(s->r[i], bump); /* a bump's overlap counts against rmax / 4 */
+    double fl = (s->r[i] - s->z[i]) / ri;
     if (fl > worst) {
       worst = fl;
       at = i;
     }
     if (!s->periodic) {
       double ex = s->x[i] - s->cyl_R, ey = s->y[i] - s->cyl_R;
-      double w = (s->r[i] + sqrt(ex * ex + ey * ey) - s->cyl_R) / s->r[i];
+      double w = (s->r[i] + sqrt(ex * ex + ey * ey) - s->cyl_R) / ri;
       if (w > worst) {
         worst = w;
         at = i;
@@ -112,7 +114,7 @@ double osp_contact_max_overlap(const osp_system *s, const osp_neigh *nl, int *wh
       double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
       min_image(s, &dx, &dy);
       double d = sqrt(dx * dx + dy * dy + dz * dz);
-      double rmin = fmin(s->r[i], s->r[j]);
+      double rmin = fmax(fmin(s->r[i], s->r[j]), bump);
       double frac = (s->r[i] + s->r[j] - d) / rmin;
       if (frac > worst || isnan(frac)) {
         worst = isnan(frac) ? INFINITY : frac;

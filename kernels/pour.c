@@ -1,6 +1,7 @@
 /** \file pour.c  The pour protocol (see pour.h). */
 #include "ospack/pour.h"
 
+#include "ospack/contact.h"
 #include "ospack/error.h"
 #include "ospack/fileio.h"
 #include "ospack/insert.h"
@@ -83,8 +84,21 @@ static void choose_stiffness(const osp_shape *shape, const osp_params *par,
                              const osp_pour_config *cfg, double alpha, int n, double area,
                              double v, osp_pour_result *res)
 {
+  /* the smallest sphere that can touch anything: a sphere inside another one never does */
   double rmin = INFINITY;
-  for (int k = 0; k < shape->n; k++) rmin = fmin(rmin, shape->r[k]);
+  for (int k = 0; k < shape->n; k++) {
+    int buried = 0;
+    for (int j = 0; j < shape->n && !buried; j++) {
+      double dx = shape->c[k][0] - shape->c[j][0], dy = shape->c[k][1] - shape->c[j][1];
+      double dz = shape->c[k][2] - shape->c[j][2];
+      buried = j != k && sqrt(dx * dx + dy * dy + dz * dz) + shape->r[k] <= shape->r[j] &&
+               (shape->r[k] < shape->r[j] || k > j);
+    }
+    if (!buried) rmin = fmin(rmin, shape->r[k]);
+  }
+  double rbig = 0.0;
+  for (int k = 0; k < shape->n; k++) rbig = fmax(rbig, shape->r[k]);
+  rmin = fmax(rmin, OSP_BUMP_FRAC * rbig); /* bumps: as the health check counts them */
   double m = par->rho * shape->volume;
   double x_peak = 1.0934; /* undamped, if the ODE should fail: deeper, so safe */
   osp_hertz_peak_overlap(alpha, &x_peak);

@@ -18,7 +18,7 @@ void osp_params_defaults(osp_params *p)
   p->g = 9.81;
   p->skin = 0.0;
   p->dt = 0.0;
-  p->dt_frac = 50.0;
+  p->dt_frac = 20.0;
   p->v_impact = 0.0;
   p->sort_every = 10;
   p->cyl_R = 0.0;

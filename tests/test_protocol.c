@@ -216,7 +216,7 @@ static void test_small_spheres_pour(void **state)
   osp_params_defaults(&par);
   osp_pour_config c;
   osp_pour_defaults(&c);
-  c.particles = 150;
+  c.bed_d = 8.0; /* a slab of ~3 d, whatever the shape's size */
   c.box_d = 4.0;
   c.t_max = 0.25;
   c.phi_points = 100000;

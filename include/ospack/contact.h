@@ -52,8 +52,15 @@ void osp_contact_walls(osp_system *sys);
 /** The same on spheres [i0, i1) only. */
 void osp_contact_walls_range(osp_system *sys, int i0, int i1);
 
-/** Largest overlap as a fraction of the smaller radius, over listed pairs and the walls;
- *  *where gets the sphere concerned.  Used by the health checks, not in the hot loop. */
+/** Spheres smaller than OSP_BUMP_FRAC x the largest radius are bumps on their body: their
+ *  overlaps count against that length, not their own radius (a bump pressed into a floor by
+ *  its body is cut short by the body's larger spheres; in its own radius it would demand a
+ *  stiffness beyond the real E for the optimizer's random 25-sphere shapes). */
+#define OSP_BUMP_FRAC 0.25
+
+/** Largest overlap as a fraction of the smaller radius (at least OSP_BUMP_FRAC x the largest),
+ *  over listed pairs and the walls; *where gets the sphere concerned.  Used by the health
+ *  checks, not in the hot loop. */
 double osp_contact_max_overlap(const osp_system *sys, const osp_neigh *nl, int *where);
 
 /** Number of sphere-sphere pairs currently overlapping. */

@@ -13,7 +13,8 @@
  * 2. Stiffness (stiffness = 0, the default: chosen here; > 0: E x stiffness as given).  The
  *    deepest overlaps a pour expects are those of (a) a head-on impact at the design speed
  *    v = sqrt(2 g z_top) (z_top: the highest the first layer's top can be) of the smallest
- *    sphere r_min of a body on the floor, the body's whole mass behind it (m* = m, R* = r_min:
+ *    sphere r_min of a body (not counting spheres inside another, which touch nothing; at least
+ *    OSP_BUMP_FRAC r_max, as the health check counts bumps) on the floor, the body's whole mass behind it (m* = m, R* = r_min:
  *    deeper than on a like sphere; the damped Hertz collision, osp_hertz_impact_overlap), and (b) the static load at the bottom of the finished bed, the
  *    weight of the bed above a cross-section of one particle, P d_volume^2 with P = rho g N V /
  *    area, on one contact of two smallest spheres (osp_hertz_static_overlap).  E is scaled by the

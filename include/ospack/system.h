@@ -28,7 +28,7 @@ typedef struct osp_params {
   double g;        //!< gravity along -z [m/s^2] (9.81)
   double skin;     //!< neighbour-list skin [m]; 0 = 0.2 x the largest radius
   double dt;       //!< time step [s]; 0 = t_c / dt_frac at the largest expected impact speed
-  double dt_frac;  //!< t_c / dt (50)
+  double dt_frac;  //!< t_c / dt (20)
   double v_impact; //!< impact speed used for t_c [m/s]; 0 = free fall from the column top
   int sort_every;  //!< Morton re-sort every this many neighbour rebuilds (0 = never)
   double cyl_R;    //!< > 0: cylindrical container of this inner radius [m], no periodicity

@@ -314,7 +314,7 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
       if (quench) {
         double fmax_b, tmax_b;
         osp_system_max_load(s, &fmax_b, &tmax_b);
-        if (fmax_b < f_eq && tmax_b < t_eq && kep < ke_thr) {
+        if (fmax_b < f_eq && tmax_b < t_eq && osp_system_max_kinetic_energy(s) < ke_thr) {
           stop = OSP_STOP_EQUILIBRIUM;
           break;
         }

@@ -89,3 +89,15 @@ void osp_system_max_load(const osp_system *s, double *force, double *torque)
   *force = sqrt(fm);
   *torque = sqrt(tm);
 }
+
+double osp_system_max_kinetic_energy(const osp_system *s)
+{
+  double km = 0.0;
+  for (int b = 0; b < s->nbody; b++) {
+    double k = 0.5 * s->mass[b] * (s->VX[b] * s->VX[b] + s->VY[b] * s->VY[b] + s->VZ[b] * s->VZ[b]) +
+               0.5 * (s->Lb1[b] * s->Lb1[b] * s->iI1[b] + s->Lb2[b] * s->Lb2[b] * s->iI2[b] +
+                      s->Lb3[b] * s->Lb3[b] * s->iI3[b]);
+    km = fmax(km, k);
+  }
+  return km;
+}

@@ -229,6 +229,44 @@ static void test_small_spheres_pour(void **state)
   assert_true(r.phi.phi > 0.55 && r.phi.phi < 0.72);
 }
 
+/* The quench ends a small pour at rest before t_max: every body's net force below the target,
+ * no body moving; without the quench the same pour runs to t_max. */
+static void test_quench_to_rest(void **state)
+{
+  (void)state;
+  osp_shape sh = preset("sphere");
+  osp_params par;
+  osp_params_defaults(&par);
+  osp_pour_config c;
+  osp_pour_defaults(&c);
+  c.particles = 120;
+  c.box_d = 4.5;
+  c.t_max = 1.5;
+  c.phi_points = 20000;
+  osp_pour_result r;
+  osp_sim *keep = NULL;
+  int st = osp_pour_run(&sh, &par, &c, &r, &keep);
+  if (st && st != OSP_EFAILED) fail_msg("pour failed: %s", osp_error_message()); /* thin: fine */
+  assert_non_null(keep);
+  assert_int_equal(r.stop, OSP_STOP_EQUILIBRIUM);
+  assert_true(r.sim_time < c.t_max && r.t_quench > 0 && r.quench_steps > 0);
+  const osp_system *s = keep->sys;
+  const double m = s->mass[0], w = m * par.g;
+  double vmax = 0.0;
+  for (int b = 0; b < s->nbody; b++) {
+    double f = sqrt(s->FX[b] * s->FX[b] + s->FY[b] * s->FY[b] + s->FZ[b] * s->FZ[b]);
+    assert_true(f < c.quench_force * w);
+    vmax = fmax(vmax, sqrt(s->VX[b] * s->VX[b] + s->VY[b] * s->VY[b] + s->VZ[b] * s->VZ[b]));
+  }
+  /* at rest: no body faster than after a fall of ke_threshold (1e-6) of its size */
+  assert_true(vmax < sqrt(2.0 * par.g * c.ke_threshold * sh.d_bounding));
+  osp_sim_destroy(&keep);
+  c.quench = 0;
+  c.t_max = 0.6;
+  st = osp_pour_run(&sh, &par, &c, &r, NULL);
+  assert_true(r.stop != OSP_STOP_EQUILIBRIUM);
+}
+
 /* bed_d: the particle count follows the shape's bounding diameter and volume. */
 static void test_bed_height(void **state)
 {
@@ -256,6 +294,7 @@ int main(void)
       cmocka_unit_test(test_rain_layers),
       cmocka_unit_test(test_small_spheres_pour),
       cmocka_unit_test(test_bed_height),
+      cmocka_unit_test(test_quench_to_rest),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -62,7 +62,7 @@ typedef struct osp_pour_config {
   double max_overlap;   //!< health: largest allowed overlap / radius
   int quench;           //!< 1: once the impacts are over, FIRE takes the bed to rest (quench.h)
   double quench_ke;     //!< the quench begins when KE per particle < this x m g d (after the last layer's fall)
-  double quench_force;  //!< at rest: net force < this x m g and torque < this x m g d on every body (1e-2)
+  double quench_force;  //!< at rest: on every body net force < this x m g, torque < this x m g d (1e-2) and kinetic energy < ke_threshold x m g d
   int fire_every;       //!< steps between FIRE looks (5)
   double fire_tc_frac;  //!< FIRE's largest step: the contact time / this (10), at least the MD step
   double stiffness;     //!< E scale factor (E_used = E x stiffness); 0: chosen by the pour (2.)
@@ -99,7 +99,7 @@ extern const char *const osp_stiffness_by_names[]; //!< "given", "floor", "impac
 enum osp_stop {
   OSP_STOP_TIME = 0,       //!< t_max
   OSP_STOP_KINETIC,        //!< kinetic energy below the threshold (no quench)
-  OSP_STOP_EQUILIBRIUM     //!< quenched to rest: forces, torques and kinetic energy below thresholds
+  OSP_STOP_EQUILIBRIUM     //!< quenched to rest: every body's force, torque and kinetic energy below the thresholds
 };
 
 extern const char *const osp_stop_names[]; //!< "t_max", "settled", "equilibrium"

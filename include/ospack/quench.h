@@ -36,4 +36,7 @@ double osp_fire_look(osp_fire *f, osp_system *sys);
 /** Largest net force [N] (gravity included) and torque [N m] on any body. */
 void osp_system_max_load(const osp_system *sys, double *force, double *torque);
 
+/** Largest kinetic energy (translation + rotation) of any body [J]. */
+double osp_system_max_kinetic_energy(const osp_system *sys);
+
 #endif

@@ -56,6 +56,7 @@
 #include "cmaes.h"
 #include "recio.h"
 
+#include "ospack/rng.h"
 #include "ospack/alloc.h"
 #include "ospack/error.h"
 
@@ -179,18 +180,10 @@ struct cmaes_t {
 /* ------------------------------------------------------------------------------------ */
 /* random numbers                                                                        */
 
-static uint64_t splitmix64(uint64_t *x)
-{
-  uint64_t z = (*x += 0x9e3779b97f4a7c15ULL);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
 void cmaes_rng_seed(cmaes_rng *r, uint64_t seed)
 {
   uint64_t x = seed;
-  for (int i = 0; i < 4; i++) r->s[i] = splitmix64(&x);
+  for (int i = 0; i < 4; i++) r->s[i] = osp_splitmix64(&x);
   r->spare = 0.0;
   r->has_spare = 0;
 }

@@ -29,6 +29,7 @@
 #include "cmaes.h"
 #include "recio.h"
 
+#include "ospack/rng.h"
 #include "ospack/config.h"
 #include "ospack/error.h"
 #include "ospack/fileio.h"
@@ -107,20 +108,12 @@ struct osp_opt {
 /* ------------------------------------------------------------------------------------ */
 /* small helpers                                                                          */
 
-static uint64_t splitmix64(uint64_t *x)
-{
-  uint64_t z = (*x += 0x9e3779b97f4a7c15ULL);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
 static uint64_t hash2(uint64_t a, uint64_t b)
 {
   uint64_t x = a;
-  uint64_t h = splitmix64(&x);
+  uint64_t h = osp_splitmix64(&x);
   x = h ^ b;
-  return splitmix64(&x);
+  return osp_splitmix64(&x);
 }
 
 static int is_azimuth(int i) { return i >= 1 && (i - 1) % 4 == 2; }

@@ -1,20 +1,10 @@
-/** \file real.h  Precision of the contact kernels in one place.
+/** \file real.h  Shared numeric constants and the threading limit of a system.
  *
- * Positions, the rigid-body state and every accumulation of energy or volume are double.
- * real_t is the type of the per-pair contact arithmetic; -DOSP_SINGLE makes it float
- * (the build option OSP_SINGLE), which must be shown not to change phi before it is used. */
+ * Every quantity is double: positions, the rigid-body state, the per-pair contact arithmetic
+ * and every accumulation.  (A float contact kernel was planned and never built; it would have
+ * to be shown not to change phi.) */
 #ifndef OSPACK_REAL_H
 #define OSPACK_REAL_H
-
-#ifdef OSP_SINGLE
-typedef float real_t;
-#define REAL_FMT "%.7g"
-#define REAL_EPS 1.1920929e-07f
-#else
-typedef double real_t;
-#define REAL_FMT "%.15g"
-#define REAL_EPS 2.220446049250313e-16
-#endif
 
 #define OSP_PI 3.14159265358979323846
 

@@ -44,6 +44,8 @@ if "$OSPACK" pour --shape trimer --particles 60 --cylinder 0.007 $SMALL --dump "
   if command -v gnuplot > /dev/null 2>&1; then
     "$OSPACK" export --dump "$T/tri.dump" --cutaway "$T/cut.png" > /dev/null 2>&1 && [ -s "$T/cut.png" ] \
       && ok "cut-away of the cylinder bed" || bad "cut-away of the cylinder bed"
+  else
+    skip "the cut-away PNG: gnuplot not on PATH (Debian: apt-get install gnuplot-nox)"
   fi
 else
   bad "trimer pour failed: $(cat "$T/tri.txt")"
@@ -61,6 +63,4 @@ else
   grep -q "exclude each other" "$T/err.txt" && ok "--cylinder and --box exclude each other" || bad "message: $(cat "$T/err.txt")"
 fi
 
-if [ "$fails" -eq 0 ]; then echo "cli_cylinder: all passed"; exit 0; fi
-echo "cli_cylinder: $fails failed"
-exit 1
+finish cli_cylinder

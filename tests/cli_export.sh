@@ -5,7 +5,8 @@
 # mass, which is rho x the union volume, not the sum of the spheres), LAMMPS itself taking the
 # header's mass and inertia when it is on PATH, pictures with and without gnuplot (shape render,
 # cut-away of a dump, fit, optimization history), and bad input refused with exit 1, one message
-# per problem and no file written.
+# per problem and no file written.  A part that cannot run here (no lmp, no gnuplot) makes the
+# script exit 77 (skipped), not 0.
 # usage: cli_export.sh OSPACK TESTS_DIR
 set -u
 OSPACK=$1
@@ -98,7 +99,7 @@ EOF
              exit !(m > 0 && e < 1e-9) }' "$T/tri.mol" "$T/rl.txt" 2>/dev/null \
     && ok "LAMMPS takes the union mass and inertia from the molecule file" || bad "LAMMPS rigid body differs: $(tail -1 "$T/rl.txt" 2>/dev/null)"
 else
-  echo "skip: lmp not installed"
+  skip "LAMMPS's mass and inertia check: lmp not on PATH (Debian: apt-get install lammps)"
 fi
 
 # ---- pictures
@@ -138,7 +139,7 @@ if command -v gnuplot > /dev/null 2>&1; then
   "$OSPACK" export --sweep "$T/sweep.csv" --png "$T/sw.png" > /dev/null 2>&1 && is_png "$T/sw.png" && ok "sweep PNG" || bad "sweep plot"
   [ -z "$(find "$T" -name '*.tmp*' -o -name '.ospack-plot*')" ] && ok "no temporaries left" || bad "temporary files left"
 else
-  echo "skip: gnuplot not installed"
+  skip "the PNG outputs: gnuplot not on PATH (Debian: apt-get install gnuplot-nox)"
 fi
 
 # ---- bad input
@@ -170,6 +171,4 @@ cp "$T/tri.stl" "$T/keep.stl"
 "$OSPACK" export --shape trimer --theta 5 --stl "$T/tri.stl" > /dev/null 2>&1 && bad "impossible trimer accepted" || true
 cmp -s "$T/tri.stl" "$T/keep.stl" && ok "old STL untouched by a failed export" || bad "old STL changed"
 
-if [ "$fails" -eq 0 ]; then echo "cli_export: all passed"; exit 0; fi
-echo "cli_export: $fails failed"
-exit 1
+finish cli_export

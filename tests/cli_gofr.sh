@@ -1,7 +1,8 @@
 #!/bin/bash
 # End-to-end test of `ospack gofr` on a generated fcc slab: g(r) peaks at the neighbour distance,
 # S(q) at the (111) reflection, bodies (mol) give the same answer as their centres, plots only
-# with gnuplot, every bad input refused with exit 1 and old outputs left untouched.
+# with gnuplot (without it the script exits 77, skipped), every bad input refused with exit 1
+# and old outputs left untouched.
 # usage: cli_gofr.sh OSPACK TESTS_DIR
 set -u
 OSPACK=$1
@@ -72,7 +73,7 @@ if command -v gnuplot > /dev/null 2>&1; then
     || bad "no PNGs although gnuplot is on PATH"
   ls "$T/o4/nested" | grep -q tmp && bad "temporary files left" || ok "no temporaries left"
 else
-  echo "skip: gnuplot not installed"
+  skip "the PNG outputs: gnuplot not on PATH (Debian: apt-get install gnuplot-nox)"
 fi
 
 # ---- --phi: the phi code of `ospack pour` (osp_phi_measure) on a dump.  On a pour's own dump it
@@ -128,6 +129,4 @@ expect_fail "bed too thin for the automatic slab" "thinner than 5 d" --dump "$T/
 cmp -s "$T/o1/gofr.csv" "$T/before.csv" && ok "old results untouched by failed runs" || bad "old results changed"
 [ ! -e "$T/o5" ] || bad "output directory created by a failed run"
 
-if [ "$fails" -eq 0 ]; then echo "cli_gofr: all passed"; exit 0; fi
-echo "cli_gofr: $fails failed"
-exit 1
+finish cli_gofr

@@ -1,18 +1,18 @@
 #!/usr/bin/env bash
 # ospack optimize under MPI: 2 ranks reach the same history, population and best shape as one
 # process; a run started on 2 ranks and resumed on 3 still does; an error on rank 0 is
-# reported once and every rank exits non-zero.  Skipped (exit 0) when ospack was built
+# reported once and every rank exits non-zero.  Skipped (exit 77) when ospack was built
 # without MPI or no mpirun is installed.
 # Usage: bash cli_optimize_mpi.sh /path/to/ospack /path/to/tests
 set -u
 OSPACK=$1
 if ! "$OSPACK" optimize --help | grep -q "MPI: built in"; then
-  echo "cli_optimize_mpi: skipped: ospack was built without MPI"
-  exit 0
+  echo "SKIP: ospack was built without MPI (Debian: apt-get install libopenmpi-dev openmpi-bin)"
+  exit 77
 fi
 if ! command -v mpirun > /dev/null 2>&1; then
-  echo "cli_optimize_mpi: skipped: no mpirun on PATH"
-  exit 0
+  echo "SKIP: no mpirun on PATH (Debian: apt-get install openmpi-bin)"
+  exit 77
 fi
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT

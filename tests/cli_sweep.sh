@@ -2,9 +2,9 @@
 # End-to-end test of `ospack sweep` (and of `ospack gofr --shape`, the other command that pours
 # through the shared pour flags): a two-point sweep of tiny, soft pours gives a CSV with one
 # header line and one row per point with a sensible phi, the same particle volume at every
-# point, a PNG only with gnuplot; points whose shape cannot be built or whose bed is too thin
-# are kept as nan with the reason while the sweep goes on (exit 1); bad flags give one message
-# each and exit 1 without creating the output directory.
+# point, a PNG only with gnuplot (without it the script exits 77, skipped); points whose shape
+# cannot be built or whose bed is too thin are kept as nan with the reason while the sweep goes
+# on (exit 1); bad flags give one message each and exit 1 without creating the output directory.
 # usage: cli_sweep.sh OSPACK TESTS_DIR
 set -u
 OSPACK=$1
@@ -29,6 +29,8 @@ awk -F, 'NR > 1 && $11 != "3.35103e-08" { b = 1 } END { exit b }' "$csv" && ok "
 awk -F, 'NR == 2 { exit !($13 == 1) } ' "$csv" && ok "ring of one sphere is a sphere (aspect 1)" || bad "aspect of a sphere"
 if command -v gnuplot > /dev/null 2>&1; then
   [ -s "$T/s1/sweep.png" ] && ok "sweep.png with gnuplot" || bad "no sweep.png"
+else
+  skip "sweep.png: gnuplot not on PATH (Debian: apt-get install gnuplot-nox)"
 fi
 [ -z "$(find "$T/s1" -name '*.tmp*' -o -name '.ospack-plot*')" ] && ok "no temporaries" || bad "temporaries left"
 
@@ -88,6 +90,4 @@ else
   grep -q "periodic in x and y" "$T/err.txt" && ok "gofr: no cylinder" || bad "gofr message: $(cat "$T/err.txt")"
 fi
 
-if [ "$fails" -eq 0 ]; then echo "cli_sweep: all passed"; exit 0; fi
-echo "cli_sweep: $fails failed"
-exit 1
+finish cli_sweep

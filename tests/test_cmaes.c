@@ -664,5 +664,5 @@ int main(void)
       cmocka_unit_test(test_corrupt_checkpoint),
       cmocka_unit_test(test_bad_params_and_protocol),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

@@ -133,6 +133,11 @@ static void test_candidates_exact(void **state)
   int saved = osp_par_min;
 #ifdef _OPENMP
   const int threads0 = omp_get_max_threads();
+#else
+  osp_skip_part("built without OpenMP: the candidates on 2, 3 and 5 threads are not checked");
+#endif
+#ifndef __AVX512F__
+  osp_skip_part("built without AVX-512: no packed rows, both passes use the gathers");
 #endif
   for (int packed = 0; packed < 2; packed++)
     for (unsigned a = 0; a < sizeof skins / sizeof skins[0]; a++)
@@ -314,6 +319,8 @@ static void test_thread_count_change(void **state)
   osp_sim_destroy(&c);
   omp_set_num_threads(threads0);
   osp_par_min = saved;
+#else
+  osp_skip("built without OpenMP: no thread count to change");
 #endif
 }
 
@@ -446,5 +453,5 @@ int main(void)
       cmocka_unit_test(test_neighbour_list_brute_force),
       cmocka_unit_test(test_morton_key),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

@@ -311,5 +311,5 @@ int main(void)
       cmocka_unit_test(test_roundtrip),
       cmocka_unit_test(test_bodies),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

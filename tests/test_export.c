@@ -480,5 +480,5 @@ int main(void)
       cmocka_unit_test(test_lammps_mol),          cmocka_unit_test(test_cylinder_wall_force),
       cmocka_unit_test(test_cylinder_phi_narrow), cmocka_unit_test(test_cylinder_surface),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

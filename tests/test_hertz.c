@@ -192,5 +192,5 @@ int main(void)
       cmocka_unit_test(test_floor_bounce),
       cmocka_unit_test(test_floor_every_sphere),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

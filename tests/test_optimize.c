@@ -420,6 +420,42 @@ static void test_bad_directories_and_checkpoints(void **unused)
   free(dir);
 }
 
+/* The checkpoint fuzz target's regression inputs for the unchecked settings of a resumed run
+ * (tests/fuzz/README.md, bug 2) are refused with the message each was added for: every one
+ * would hang or "finish" with phi = nan if the settings check were gone. */
+static void test_fuzz_settings_regressions(void **unused)
+{
+  (void)unused;
+  static const char *const cases[][2] = {
+      {"regress-hang-check-every-0", "settings rejected: check_every = 0 not in [1, 1e+07]"},
+      {"regress-modulus-nan", "settings rejected: E = nan not in [1000, 1e+13]"},
+      {"regress-t-max-inf", "settings rejected: t_max = inf not in [0.0001, 1000]"},
+  };
+  char dir[4096];
+  snprintf(dir, sizeof dir, "%s", __FILE__);
+  char *slash = strrchr(dir, '/');
+  if (slash) *slash = '\0';
+  else snprintf(dir, sizeof dir, ".");
+  for (unsigned k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+    char path[4200];
+    snprintf(path, sizeof path, "%s/fuzz/corpus/fuzz_checkpoint/%s", dir, cases[k][0]);
+    char *text = NULL;
+    size_t len = 0;
+    if (osp_read_file(path, (size_t)1 << 20, &text, &len)) fail_msg("%s", osp_error_message());
+    osp_opt *o = NULL;
+    const int st = osp_opt_load(&o, text, len, cases[k][0]);
+    free(text);
+    if (st == OSP_OK) {
+      osp_opt_free(&o);
+      fail_msg("%s: loaded; want the refusal '%s'", cases[k][0], cases[k][1]);
+    }
+    assert_int_equal(st, OSP_EFORMAT);
+    assert_null(o);
+    if (!strstr(osp_error_message(), cases[k][1]))
+      fail_msg("%s: refused with '%s', want '%s'", cases[k][0], osp_error_message(), cases[k][1]);
+  }
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
@@ -430,6 +466,7 @@ int main(void)
       cmocka_unit_test(test_resume_is_exact),
       cmocka_unit_test(test_failures_do_not_stop_the_run),
       cmocka_unit_test(test_bad_directories_and_checkpoints),
+      cmocka_unit_test(test_fuzz_settings_regressions),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

@@ -129,7 +129,7 @@ static void test_deterministic_across_threads(void **state)
   osp_par_min = saved;
   osp_sim_destroy(&k1);
 #else
-  skip();
+  osp_skip("built without OpenMP: one thread only");
 #endif
 }
 
@@ -140,5 +140,5 @@ int main(void)
       cmocka_unit_test(test_blow_up_is_reported),
       cmocka_unit_test(test_deterministic_across_threads),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

@@ -292,5 +292,5 @@ int main(void)
       cmocka_unit_test(test_malformed_records_rejected),
       cmocka_unit_test(test_write_failure_reported),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

@@ -110,6 +110,9 @@ static double lcg(unsigned long long *st)
 static void test_sphere_update_paths(void **state)
 {
   (void)state;
+#ifndef __AVX512F__
+  osp_skip_part("built without AVX-512: the 8-lane path is the scalar loop, compared with itself");
+#endif
   const int nsp[3] = {1, 3, 5};
   for (int t = 0; t < 3; t++) {
     osp_shape sh = asymmetric();
@@ -246,5 +249,5 @@ int main(void)
       cmocka_unit_test(test_free_fall),
       cmocka_unit_test(test_sphere_update_paths),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

@@ -684,5 +684,5 @@ int main(void)
       cmocka_unit_test(test_write_read_roundtrip),
       cmocka_unit_test(test_bad_files),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

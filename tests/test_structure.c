@@ -150,6 +150,8 @@ static void test_gofr_fcc(void **state)
   assert_memory_equal(g1.g, g.g, sizeof(double) * (size_t)g.nbins);
   assert_memory_equal(g1.ideal, g.ideal, sizeof(double) * (size_t)g.nbins);
   osp_gofr_free(&g1);
+#else
+  osp_skip_part("built without OpenMP: g(r) on one thread against several not checked");
 #endif
   osp_gofr_free(&g);
   pts_free(&p);
@@ -500,5 +502,5 @@ int main(void)
       cmocka_unit_test(test_sq_from_gofr_gaussian),
       cmocka_unit_test(test_sq_two_ways_agree),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

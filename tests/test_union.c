@@ -866,5 +866,5 @@ int main(void)
       cmocka_unit_test(test_degenerate_layouts),
       cmocka_unit_test(test_bad_input),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

@@ -243,5 +243,5 @@ int main(void)
       cmocka_unit_test(test_weights_matter), cmocka_unit_test(test_degenerate),
       cmocka_unit_test(test_csv_good),       cmocka_unit_test(test_csv_bad),
   };
-  return cmocka_run_group_tests(tests, NULL, NULL);
+  return osp_run_tests(tests);
 }

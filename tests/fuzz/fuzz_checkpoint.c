@@ -11,7 +11,8 @@
  * both checksums recomputed in place (the record parsers behind them).  A problem must come
  * back as a status with a message, never as a crash, a leak or undefined behaviour, and never
  * as "out of memory": a count in the file that the file cannot hold is refused before it is
- * allocated for. */
+ * allocated for.  An accepted checkpoint must pass osp_opt_check, the check of a new run's
+ * settings.  (tests/test_optimize.c holds the settings regressions to their exact refusals.) */
 #include "optimize.h"
 #include "recio.h"
 
@@ -61,6 +62,9 @@ static void load(const char *text, size_t len)
   if (osp_opt_load(&o, text, len, "fuzz-checkpoint") == OSP_OK) {
     const osp_opt_config *c = osp_opt_get_config(o);
     if (!o || c->spheres < 1 || c->spheres > OSP_OPT_MAX_SPHERES) abort();
+    /* an accepted checkpoint holds settings a new run would accept: the pour and material
+     * settings too (regress-hang-check-every-0, regress-modulus-nan, regress-t-max-inf) */
+    if (osp_opt_check(c) != OSP_OK) abort();
     double p[OSP_OPT_MAX_PARAMS];
     (void)osp_opt_best(o, p);
     (void)osp_opt_generation(o);

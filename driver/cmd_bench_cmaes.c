@@ -2,8 +2,10 @@
  *
  * 1. Evaluations to reach f < 1e-8 (median over --runs seeds, default population) on sphere,
  *    ellipsoid (condition 1e6) and Rosenbrock at n = 10 and 20, from x0 ~ U[-5, 5]^n with
- *    sigma0 = 2.5, beside the figures of Hansen's reference C implementation; Rastrigin with
- *    IPOP restarts (population doubled at each restart, Auger & Hansen 2005).
+ *    sigma0 = 2.5, beside the figures of Hansen's reference C implementation (REF_SOURCE:
+ *    c-cmaes at commit b1c6beb6, the same protocol, 11 seeds); Rastrigin with IPOP restarts
+ *    (population doubled at each restart, Auger & Hansen 2005), for which the reference has
+ *    no figure.
  * 2. A noisy sphere, f = |x|^2 + N(0, 1e-3^2) at n = 10: the true f of the final mean after a
  *    fixed evaluation budget, plain CMA-ES against UH-CMA-ES.
  * 3. The cost of one generation (ask + tell, objective excluded) at the optimizer's sizes
@@ -31,6 +33,10 @@ int bench_cmaes_main(int argc, char **argv);
 
 #define CMD "bench cmaes"
 #define FTARGET 1e-8
+/* where the reference figures of the table come from: who ran what, and how */
+#define REF_WHO "Hansen's c-cmaes (github.com/CMA-ES/c-cmaes, commit b1c6beb6)"
+#define REF_HOW "11 seeds, x0 ~ U[-5,5]^n, sigma0 = 2.5, default lambda, median evaluations to f < 1e-8"
+#define REF_SOURCE REF_WHO ", " REF_HOW
 #define MAXRUNS 101
 
 typedef struct conv_case {
@@ -264,6 +270,7 @@ static json_t *conv_json(const conv_case *c, const conv_result *r)
   json_object_set_new(o, "lambda_final_median", json_integer(r->lambda_final));
   json_object_set_new(o, "ftarget", json_real(FTARGET));
   json_object_set_new(o, "reference_evaluations", c->reference ? json_integer(c->reference) : json_null());
+  json_object_set_new(o, "reference_source", c->reference ? json_string(REF_SOURCE) : json_null());
   return o;
 }
 
@@ -290,7 +297,7 @@ int bench_cmaes_main(int argc, char **argv)
     return 1;
   }
 
-  /* Reference: Hansen's c-cmaes (evaluations to 1e-8, default population). */
+  /* Reference: REF_SOURCE (0: the reference has no figure for the case). */
   const conv_case cases[] = {
       {"sphere", 10, 0, 1460, 100000},     {"ellipsoid", 10, 0, 6370, 100000},
       {"rosenbrock", 10, 0, 6680, 100000}, {"sphere", 20, 0, 2760, 200000},
@@ -301,8 +308,11 @@ int bench_cmaes_main(int argc, char **argv)
 
   printf("ospack bench cmaes (%s; %s)\n", OSP_COMPILER, OSP_BUILD_FLAGS);
   printf("\nevaluations to f < %.0e from x0 ~ U[-5,5]^n, sigma0 = 2.5, default lambda; median over the\n"
-         "successful runs of %ld seeds.  Reference: Hansen's C implementation.  Rastrigin: IPOP\n"
-         "(lambda doubled at each restart, lambda_final = median population of the last restart).\n\n",
+         "successful runs of %ld seeds.  Rastrigin: IPOP (lambda doubled at each restart,\n"
+         "lambda_final = median population of the last restart).\n"
+         "reference: " REF_WHO ",\n"
+         "  " REF_HOW ";\n"
+         "  ratio = evaluations / reference (expected <= 1.10); the reference has no Rastrigin figure.\n\n",
          FTARGET, runs);
   printf("%-11s %3s %7s %12s %10s %10s %7s %8s\n", "function", "n", "lambda", "evals_median",
          "successes", "reference", "ratio", "seconds");
@@ -319,8 +329,8 @@ int bench_cmaes_main(int argc, char **argv)
       snprintf(ref, sizeof ref, "%ld", c->reference);
       if (r.evals_median > 0) snprintf(ratio, sizeof ratio, "%.3f", (double)r.evals_median / c->reference);
       else snprintf(ratio, sizeof ratio, "-");
-    } else {
-      snprintf(ref, sizeof ref, "%d/%d", (int)runs, (int)runs);
+    } else { /* nothing to compare with: not ospack's own figures in the reference column */
+      snprintf(ref, sizeof ref, "none");
       snprintf(ratio, sizeof ratio, "-");
     }
     if (c->ipop) snprintf(lam, sizeof lam, "%d->%d", r.lambda, r.lambda_final);

@@ -1,6 +1,8 @@
 #!/bin/bash
 # End-to-end: `ospack bench cmaes --quick` prints the table and writes a valid JSON list;
-# bad options exit 1 with one message each and leave no file behind.
+# bad options exit 1 with one message each and leave no file behind; the whole table (n = 10
+# and 20, 11 seeds, ~15 s) within 1.10 x the reference on every row that has one
+# (cli_bench_cmaes.sh full; CI runs its n = 10 rows).
 # usage: bash cli_bench_cmaes_long.sh /path/to/ospack /path/to/tests
 set -u
 OSPACK=$1
@@ -25,6 +27,11 @@ ls "$tmp" | grep -q tmp && fail "temporary file left behind"
 
 "$OSPACK" bench cmaes --runs 0 --bogus > /dev/null 2> "$tmp/err2" && fail "bad options accepted"
 [ "$(wc -l < "$tmp/err2")" -eq 2 ] || fail "expected one message per problem: $(cat "$tmp/err2")"
-"$OSPACK" bench cmaes --quick --json "$tmp/no/such/dir/x.json" > /dev/null 2>&1 && fail "unwritable --json accepted"
+grep -q "^ospack bench cmaes: --runs 0 is out of range \[1, 101\]$" "$tmp/err2" || fail "--runs 0 message: $(cat "$tmp/err2")"
+grep -q "^ospack bench cmaes: unknown option '--bogus'" "$tmp/err2" || fail "--bogus message: $(cat "$tmp/err2")"
+"$OSPACK" bench cmaes --quick --json "$tmp/no/such/dir/x.json" > /dev/null 2> "$tmp/err3" && fail "unwritable --json accepted"
+grep -q "^ospack bench cmaes: cannot create '$tmp/no/such/dir/x.json': No such file or directory$" "$tmp/err3" ||
+  fail "unwritable --json message: $(cat "$tmp/err3")"
 "$OSPACK" bench cmaes --help | grep -q -- "--runs" || fail "--help does not list --runs"
+bash "$(dirname "$0")/cli_bench_cmaes.sh" "$OSPACK" "$2" full > "$tmp/full" || fail "the whole table: $(grep FAIL "$tmp/full")"
 echo "PASS"

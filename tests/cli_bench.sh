@@ -47,10 +47,22 @@ awk -F, 'NR > 1 && $4 != 4 { exit 1 }' "$tmp/sc.csv" || fail "scaling CSV: steps
 
 "$OSPACK" bench steps --particles 0 --bogus > /dev/null 2> "$tmp/err2" && fail "bad options accepted"
 [ "$(wc -l < "$tmp/err2")" -eq 2 ] || fail "expected one message per problem: $(cat "$tmp/err2")"
-"$OSPACK" bench peak --csv x.csv > /dev/null 2>&1 && fail "peak accepted --csv"
-"$OSPACK" bench nosuch > /dev/null 2>&1 && fail "unknown suite accepted"
-"$OSPACK" bench steps --repeats 2x > /dev/null 2>&1 && fail "--repeats 2x accepted"
-"$OSPACK" bench steps $tiny --json "$tmp/no/such/dir/x.json" > /dev/null 2>&1 && fail "unwritable --json accepted"
+grep -q -F -x "ospack bench steps: --particles 0 is out of range [1, 400000]" "$tmp/err2" &&
+  grep -q -F -x "ospack bench steps: unknown option '--bogus' (see ospack bench steps --help)" "$tmp/err2" ||
+  fail "messages for --particles 0 --bogus: $(cat "$tmp/err2")"
+# refused DESC MESSAGE ARGS...: `ospack bench ARGS...` exits 1 with MESSAGE as its one line
+refused() {
+  local d=$1 want=$2
+  shift 2
+  "$OSPACK" bench "$@" > /dev/null 2> "$tmp/err3"
+  local rc=$?
+  [ "$rc" -eq 1 ] && [ "$(cat "$tmp/err3")" = "$want" ] || fail "$d: exit $rc, '$(cat "$tmp/err3")', want '$want'"
+}
+refused "peak with --csv" "ospack bench peak: unknown option '--csv' (see ospack bench peak --help)" peak --csv x.csv
+refused "an unknown suite" "ospack bench: unknown suite 'nosuch' (see ospack bench --help)" nosuch
+refused "--repeats 2x" "ospack bench steps: --repeats expects an integer, got '2x'" steps --repeats 2x
+refused "unwritable --json" "ospack bench steps: cannot create '$tmp/no/such/dir/x.json': No such file or directory" \
+  steps $tiny --json "$tmp/no/such/dir/x.json"
 "$OSPACK" bench --help | grep -q "scaling" || fail "--help does not list the suites"
 "$OSPACK" bench scaling --help | grep -q -- "--million" || fail "scaling --help does not list --million"
 echo "PASS"

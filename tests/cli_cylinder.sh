@@ -22,7 +22,9 @@ check_bed() { # tag dump R phi_lo phi_hi out
                  END { printf "max wall overlap %.4f r, max floor overlap %.4f r, %d of %d spheres at the wall\n", mw, mf, nw, n;
                        exit !(n > 0 && mw < 0.05 && mf < 0.05 && nw > 0.2 * n) }' "$dump" > "$T/wall.txt" \
     && ok "$tag: inside the wall and above the floor, $(cat "$T/wall.txt")" || bad "$tag: $(cat "$T/wall.txt")"
-  awk -v lo="$lo" -v hi="$hi" '/^phi = / { p = $3; for (i = 4; i < NF; i++) if ($i == "phi_com") c = $(i + 2); exit !(p > lo && p < hi && c > lo - 0.04 && c < hi + 0.04) }' "$out" \
+  # (the summary line must be there: without it the check fails, it does not pass)
+  awk -v lo="$lo" -v hi="$hi" '/^phi = / { n++; p = $3; for (i = 4; i < NF; i++) if ($i == "phi_com") c = $(i + 2) }
+       END { exit !(n == 1 && p > lo && p < hi && c > lo - 0.04 && c < hi + 0.04) }' "$out" \
     && ok "$tag: $(grep '^phi = ' "$out" | cut -c1-60)" || bad "$tag: phi outside ($lo, $hi): $(cat "$out")"
   awk '/^seed / { for (i = 1; i <= NF; i++) if ($i == "thirds") { a = $(i + 1); b = $(i + 2); c = $(i + 3) } }
        END { exit !(a > 0.4 && b > 0.4 && c > 0.4) }' "$out" && ok "$tag: phi in every third of the slab" || bad "$tag: thirds"
@@ -31,7 +33,9 @@ check_bed() { # tag dump R phi_lo phi_hi out
 # ---- 100 spheres of radius a = 2 mm in R = 8 mm (a/R = 0.25): slab about 2 d thick
 if "$OSPACK" pour --shape sphere --particles 100 --cylinder 0.008 $SMALL --dump "$T/sph.dump" > "$T/sph.txt" 2>&1; then
   ok "sphere pour in a cylinder"
-  check_bed spheres "$T/sph.dump" 0.008 0.50 0.64 "$T/sph.txt"
+  # this pour over seeds 1-24 (--replicas 24): phi = 0.5815 on average, standard deviation 0.0134
+  # (0.5608-0.6053); one pour within 4 standard deviations, the mean's error included: +- 0.055
+  check_bed spheres "$T/sph.dump" 0.008 0.527 0.636 "$T/sph.txt"
 else
   bad "sphere pour failed: $(cat "$T/sph.txt")"
 fi

@@ -168,7 +168,8 @@ expect_fail "cut outside the box" "outside the box" --dump "$T/bed.dump" --cutaw
 [ "$(grep -c '^ospack export: ' "$T/err.txt")" -ge 3 ] && ok "three problems, three lines" || bad "problems: $(cat "$T/err.txt")"
 # a failed export leaves an existing file alone
 cp "$T/tri.stl" "$T/keep.stl"
-"$OSPACK" export --shape trimer --theta 5 --stl "$T/tri.stl" > /dev/null 2>&1 && bad "impossible trimer accepted" || true
+expect_fail "an impossible trimer" "trimer: at delta 0.45 the apex angle 5 deg puts the apex sphere 8.934 a from the others" \
+  --shape trimer --theta 5 --stl "$T/tri.stl"
 cmp -s "$T/tri.stl" "$T/keep.stl" && ok "old STL untouched by a failed export" || bad "old STL changed"
 
 finish cli_export

@@ -27,15 +27,27 @@ done
 "$OSPACK" optimize --population 1 --spheres 0 --sigma0 2 --bogus 2> "$T/err" && fail "bad flags accepted"
 n=$(grep -c '^ospack optimize: ' "$T/err")
 [ "$n" -eq 5 ] || fail "expected 5 problem lines (4 flags + missing --out), got $n: $(cat "$T/err")"
+for m in "--population 1 is out of range [2, 100000]" "--spheres 0 is out of range [1, 64]" \
+         "--sigma0 2 is out of range [1e-06, 1]" "unknown option '--bogus' (see ospack optimize --help)" \
+         "--out DIR is required (or --resume DIR to continue a run)"; do
+  grep -q -F -x "ospack optimize: $m" "$T/err" || fail "no line 'ospack optimize: $m': $(cat "$T/err")"
+done
 "$OSPACK" optimize --out "$T/x" --spheres 2 --x0 1,2,3 2> "$T/err" && fail "--x0 of the wrong length accepted"
 grep -q "need 5" "$T/err" || fail "--x0 length message: $(cat "$T/err")"
 "$OSPACK" optimize --out "$T/x" --spheres 2 --x0 1,0.5,4,0,0.5 2> "$T/err" && fail "--x0 outside the box accepted"
 grep -q "theta1" "$T/err" || fail "--x0 range message does not name theta1: $(cat "$T/err")"
 "$OSPACK" optimize --out "$T/x" --spheres 2 --x0 1,a,3 2> "$T/err" && fail "non-numeric --x0 accepted"
+grep -q -F -x "ospack optimize: --x0: '1,a,3' is not a comma-separated list of numbers" "$T/err" ||
+  fail "non-numeric --x0 message: $(cat "$T/err")"
 [ ! -e "$T/x" ] || fail "a rejected command created its output directory"
 "$OSPACK" optimize --resume "$T/x" --population 8 --seed 3 --out "$T/y" 2> "$T/err" && fail "conflicting --resume flags accepted"
 n=$(grep -c '^ospack optimize: ' "$T/err")
 [ "$n" -eq 3 ] || fail "expected 3 lines for --population, --seed and --out with --resume, got $n: $(cat "$T/err")"
+for m in "--population cannot be given with --resume: the run keeps the settings of its checkpoint" \
+         "--seed cannot be given with --resume: the run keeps the settings of its checkpoint" \
+         "--out $T/y and --resume $T/x differ: a resumed run writes into its own directory"; do
+  grep -q -F -x "ospack optimize: $m" "$T/err" || fail "no line 'ospack optimize: $m': $(cat "$T/err")"
+done
 
 # ---- unwritable output, missing checkpoint ----
 touch "$T/plain"
@@ -76,6 +88,11 @@ cmp -s "$T/a/history.csv" "$T/a.hist" || fail "the refused command changed histo
 cmp -s <(cut -d, -f1-9 "$T/a/history.csv") <(cut -d, -f1-9 "$T/b/history.csv") ||
   fail "history differs between 1 and 2 threads: $(diff "$T/a/history.csv" "$T/b/history.csv")"
 cmp -s "$T/a/population.csv" "$T/b/population.csv" || fail "population differs between 1 and 2 threads"
+# the whole CMA-ES state (mean, covariance, paths, step size, random generator, exact hex floats):
+# the checkpoint's second part, which holds no wall time
+cmaes_state() { sed -n '/^ospack-cmaes-checkpoint /,$p' "$1"; }
+[ -n "$(cmaes_state "$T/a/checkpoint")" ] && cmp -s <(cmaes_state "$T/a/checkpoint") <(cmaes_state "$T/b/checkpoint") ||
+  fail "the CMA-ES state differs between 1 and 2 threads: $(diff <(cmaes_state "$T/a/checkpoint") <(cmaes_state "$T/b/checkpoint") | head -4)"
 
 # ---- a finished run: resuming does nothing, --generations extends it ----
 "$OSPACK" optimize --resume "$T/b" 2> "$T/err" || fail "resume of a finished run: $(cat "$T/err")"

@@ -38,6 +38,12 @@ cmp -s <(cut -d, -f1-9 "$T/serial/history.csv") <(cut -d, -f1-9 "$T/mpi/history.
 for f in population.csv best.json mean.json; do
   cmp -s "$T/serial/$f" "$T/mpi/$f" || fail "$f differs between 1 process and 2 ranks"
 done
+# the whole CMA-ES state (mean, covariance, paths, step size, random generator, exact hex floats):
+# the checkpoint's second part, which holds no wall time
+cmaes_state() { sed -n '/^ospack-cmaes-checkpoint /,$p' "$1"; }
+[ -n "$(cmaes_state "$T/serial/checkpoint")" ] &&
+  cmp -s <(cmaes_state "$T/serial/checkpoint") <(cmaes_state "$T/mpi/checkpoint") ||
+  fail "the CMA-ES state differs between 1 process and 2 ranks"
 
 # started on 2 ranks for 1 generation, resumed on 3 ranks to 2 generations
 $MPIRUN -np 2 "$OSPACK" optimize --out "$T/mix" $RUN --generations 1 > /dev/null 2> "$T/x.err" ||
@@ -46,13 +52,20 @@ $MPIRUN -np 3 "$OSPACK" optimize --resume "$T/mix" --generations 2 --threads 1 -
   fail "3-rank resume: $(cat "$T/x.err")"
 cmp -s <(cut -d, -f1-9 "$T/serial/history.csv") <(cut -d, -f1-9 "$T/mix/history.csv") ||
   fail "history after resuming on 3 ranks differs: $(diff "$T/serial/history.csv" "$T/mix/history.csv")"
+cmp -s "$T/serial/population.csv" "$T/mix/population.csv" || fail "population.csv differs after resuming on 3 ranks"
+cmp -s <(cmaes_state "$T/serial/checkpoint") <(cmaes_state "$T/mix/checkpoint") ||
+  fail "the CMA-ES state differs after resuming on 3 ranks"
 
 # an error on rank 0 (no checkpoint) is printed once; mpirun exits non-zero
 $MPIRUN -np 2 "$OSPACK" optimize --resume "$T/nowhere" > /dev/null 2> "$T/e.err" && fail "resume of nothing succeeded"
 n=$(grep -c '^ospack optimize: ' "$T/e.err")
 [ "$n" -eq 1 ] || fail "expected the error once, got $n lines: $(cat "$T/e.err")"
+grep -q -F "ospack optimize: cannot resume: '$T/nowhere/checkpoint' not found" "$T/e.err" ||
+  fail "resume of nothing: $(cat "$T/e.err")"
 # bad flags: every rank parses, one copy of each message
 $MPIRUN -np 2 "$OSPACK" optimize --population 1 --out "$T/z" > /dev/null 2> "$T/e.err" && fail "bad flag accepted"
 n=$(grep -c '^ospack optimize: ' "$T/e.err")
 [ "$n" -eq 1 ] || fail "expected one message for one bad flag, got $n: $(cat "$T/e.err")"
+grep -q -F -x "ospack optimize: --population 1 is out of range [2, 100000]" "$T/e.err" ||
+  fail "bad flag message: $(cat "$T/e.err")"
 echo "cli_optimize_mpi: all checks passed"

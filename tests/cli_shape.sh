@@ -95,53 +95,80 @@ near "$(val "$T/spd.json" aspect_ratio)" 1.5 1e-12 && ok "spheroid aspect 1.5" |
 "$OSPACK" shape "$DATA/good_extra_keys.json" > "$T/good.txt" 2>&1 && grep -q "2 spheres" "$T/good.txt" && ok "extra keys ignored, zero radius dropped" || bad "good fixture: $(cat "$T/good.txt")"
 
 # ---- bad input: exit 1, one line on stderr, no output left behind
-refuse() { # description, then the arguments
-  local what=$1; shift
+refuse() { # description, the message (a fixed string the one line of stderr must hold), arguments
+  local what=$1 want=$2
+  shift 2
   rm -f "$T/out.json" "$T/res.json"
   "$OSPACK" shape "$@" -o "$T/out.json" --json "$T/res.json" > "$T/stdout.txt" 2> "$T/stderr.txt"
   local rc=$? msg
   mapfile -t msg < "$T/stderr.txt"
   if [ $rc -eq 1 ] && [ ${#msg[@]} -eq 1 ] && [ ! -e "$T/out.json" ] && [ ! -e "$T/res.json" ] &&
-     ! compgen -G "$T/*.tmp*" > /dev/null && [[ ${msg[0]} == "ospack shape: "* ]]; then
+     ! compgen -G "$T/*.tmp*" > /dev/null && [[ ${msg[0]} == "ospack shape: "*"$want"* ]]; then
     ok "refuses $what: ${msg[0]}"
   else
-    bad "$what: exit $rc, ${#msg[@]} stderr lines: ${msg[*]}"
+    bad "$what: exit $rc, ${#msg[@]} stderr lines (want one with '$want'): ${msg[*]}"
   fi
 }
-refuse "an unknown flag" --preset trimer --colour red
-refuse "delta out of range" --preset trimer --delta 1.5
-refuse "a negative n" --preset ring --n -3
-refuse "n = 0" --preset ring --n 0
-refuse "a preset and a file" --preset trimer "$DATA/good_extra_keys.json"
-refuse "neither preset nor file" --delta 0.45
-refuse "an unknown preset" --preset cube
-refuse "theta for the ring" --preset ring --theta 90
-refuse "axes for the trimer" --preset trimer --axes 1,2,3
-refuse "malformed axes" --preset ellipsoid --axes 1,2
-refuse "a negative axis" --preset ellipsoid --axes 1e-3,-2e-3,1e-3
-refuse "a non-number" --preset trimer --delta abc
-refuse "a zero radius" --preset sphere --radius 0
-refuse "an apex angle too small" --preset trimer --theta 10
-refuse "too few spheroid spheres" --preset spheroid --n 2
-refuse "radius for a file" "$DATA/good_extra_keys.json" --radius 1e-3
-refuse "two files" "$DATA/good_extra_keys.json" "$DATA/good_extra_keys.json"
-for f in syntax_error missing_spheres missing_radius missing_center center_not_array radius_string \
-         name_not_string spheres_not_array negative_radius all_zero_radii nan_radius infinite_radius \
-         infinity_literal two_coordinates four_coordinates null_coordinate no_spheres top_level_array \
-         duplicate_key empty blank too_many_spheres; do
-  refuse "$f.json" "$DATA/$f.json"
-  grep -q "$f.json" "$T/stderr.txt" || bad "$f.json: the message does not name the file"
-done
+refuse "an unknown flag" "unknown option '--colour' (see ospack shape --help)" --preset trimer --colour red
+refuse "delta out of range" "--delta 1.5 is out of range [0, 1.1547]" --preset trimer --delta 1.5
+refuse "a negative n" "--n -3 is out of range [1, 512]" --preset ring --n -3
+refuse "n = 0" "--n 0 is out of range [1, 512]" --preset ring --n 0
+refuse "a preset and a file" "give either --preset NAME or a shape FILE, not both" --preset trimer "$DATA/good_extra_keys.json"
+refuse "neither preset nor file" "give a shape FILE or --preset NAME (sphere, trimer," --delta 0.45
+refuse "an unknown preset" "unknown preset 'cube' (known: sphere, trimer," --preset cube
+refuse "theta for the ring" "--theta does not apply to the ring preset" --preset ring --theta 90
+refuse "axes for the trimer" "--axes does not apply to the trimer preset" --preset trimer --axes 1,2,3
+refuse "malformed axes" "--axes expects three positive numbers A,B,C in metres, got '1,2'" --preset ellipsoid --axes 1,2
+refuse "a negative axis" "--axes expects three positive numbers A,B,C in metres, got '1e-3,-2e-3,1e-3'" \
+  --preset ellipsoid --axes 1e-3,-2e-3,1e-3
+refuse "a non-number" "--delta expects a finite number, got 'abc'" --preset trimer --delta abc
+refuse "a zero radius" "--radius 0 is out of range [1e-12, 1000]" --preset sphere --radius 0
+refuse "an apex angle too small" \
+  "trimer: at delta 0.45 the apex angle 10 deg puts the apex sphere 4.471 a from the others" --preset trimer --theta 10
+refuse "too few spheroid spheres" "spheroid: 2 spheres leave gaps at aspect 1.5; use at least 3" --preset spheroid --n 2
+refuse "radius for a file" "--radius applies to --preset shapes, not to a shape file" \
+  "$DATA/good_extra_keys.json" --radius 1e-3
+refuse "two files" "unexpected argument '$DATA/good_extra_keys.json'" "$DATA/good_extra_keys.json" \
+  "$DATA/good_extra_keys.json"
+# each malformed shape file: the message names it and says what is wrong
+while IFS='|' read -r f want; do
+  refuse "$f.json" "'$DATA/$f.json': $want" "$DATA/$f.json"
+done << 'EOF'
+syntax_error|line 3, column 35: '}' expected near '"radius"'
+missing_spheres|missing key "spheres" (an array of {"center": [x, y, z], "radius": r})
+missing_radius|spheres[0]: missing key "radius"
+missing_center|spheres[0]: missing key "center"
+center_not_array|spheres[0].center must be an array of 3 numbers
+radius_string|spheres[0].radius is not a number
+name_not_string|"name" must be a string
+spheres_not_array|"spheres" must be an array of {"center": [x, y, z], "radius": r}
+negative_radius|spheres[1].radius is negative (-0.001)
+all_zero_radii|every radius is zero: the shape is empty
+nan_radius|line 1, column 61: invalid token near 'NaN' (JSON has no NaN or Infinity: values must be finite numbers)
+infinite_radius|line 1, column 63: real number overflow near '1e999' (a number too large for a double: values must be finite)
+infinity_literal|line 1, column 66: invalid token near 'Infinity' (JSON has no NaN or Infinity: values must be finite numbers)
+two_coordinates|spheres[0].center has 2 coordinates (need exactly 3)
+four_coordinates|spheres[0].center has 4 coordinates (need exactly 3)
+null_coordinate|spheres[0].center[1] is not a number
+no_spheres|"spheres" is empty
+top_level_array|the top level must be an object {"spheres": [...]}
+duplicate_key|line 1, column 20: duplicate object key near '"name"'
+empty|the file is empty (expected a JSON shape: {"spheres": [...]})
+blank|the file is empty (expected a JSON shape: {"spheres": [...]})
+too_many_spheres|513 spheres; at most 512 are allowed in one shape
+EOF
 grep -q "line 3" <("$OSPACK" shape "$DATA/syntax_error.json" 2>&1) && ok "syntax error has its line" || bad "syntax error line"
 head -c 300 /dev/urandom > "$T/junk.bin"; printf '\001\002' >> "$T/junk.bin"
-refuse "binary junk" "$T/junk.bin"
-refuse "a directory" "$DATA"
-refuse "a missing file" "$T/nope.json"
+refuse "binary junk" "'$T/junk.bin': not a text file (byte 0x" "$T/junk.bin"
+refuse "a directory" "'$DATA' is a directory, not a shape file" "$DATA"
+refuse "a missing file" "cannot open shape file '$T/nope.json': No such file or directory" "$T/nope.json"
 # an output that cannot be written: nothing is left, not even the other output
 rm -f "$T/res.json"
 "$OSPACK" shape --preset trimer -o "$T/no/such/dir/x.json" --json "$T/res.json" > /dev/null 2> "$T/stderr.txt"
 rc=$?
-[ $rc -eq 1 ] && [ ! -e "$T/res.json" ] && [ "$(wc -l < "$T/stderr.txt")" -eq 1 ] && ok "unwritable output refused cleanly" || bad "unwritable output: exit $rc, $(cat "$T/stderr.txt")"
+[ $rc -eq 1 ] && [ ! -e "$T/res.json" ] && [ "$(wc -l < "$T/stderr.txt")" -eq 1 ] &&
+  grep -q -F -x "ospack shape: cannot create '$T/no/such/dir/x.json': No such file or directory" "$T/stderr.txt" &&
+  ok "unwritable output refused cleanly" || bad "unwritable output: exit $rc, $(cat "$T/stderr.txt")"
 # several problems at once: one line each
 "$OSPACK" shape --preset trimer --delta 9 --n -1 --bogus > /dev/null 2> "$T/stderr.txt"
 [ $? -eq 1 ] && [ "$(wc -l < "$T/stderr.txt")" -ge 3 ] && ok "every problem reported" || bad "multiple problems: $(cat "$T/stderr.txt")"

@@ -1,5 +1,6 @@
-/** \file test_pour.c  Small pours end to end: spheres settle to a sensible phi; a blow-up is
- *  caught and named, never measured; the same seed gives the same packing on 1 and 2 threads. */
+/** \file test_pour.c  Small pours end to end: spheres settle to the phi this pour was measured
+ *  to give; a blow-up is caught and named, never measured; the same seed gives the same
+ *  packing (every position, velocity, orientation and angular momentum) on 1 to 5 threads. */
 #include "testutil.h"
 
 #include "ospack/error.h"
@@ -7,7 +8,9 @@
 #include "ospack/real.h"
 #include "ospack/shape.h"
 #include "ospack/sim.h"
+#include "ospack/system.h"
 
+#include <stdio.h>
 #include <string.h>
 #ifdef _OPENMP
 #include <omp.h>
@@ -42,19 +45,77 @@ static void test_spheres_settle(void **state)
   osp_pour_config c;
   small_config(&c);
   /* not 4 d: a box 4 sphere diameters wide is commensurate with square crystal layers, and
-   * two of six seeds poured there crystallised above the floor (the lower third at 0.73);
-   * in 4.5 d six of six seeds gave 0.640-0.647 */
+   * two of six seeds poured there crystallised above the floor (the lower third at 0.73) */
   c.box_d = 4.5;
-  osp_pour_result r;
-  int st = osp_pour_run(&sh, &par, &c, &r, NULL);
-  if (st) fail_msg("pour failed: %s", osp_error_message());
-  /* frictionless spheres poured: random close packing region, far from both the loose
-   * random packing (0.55) and the crystal (0.74); the wall-free slab of a 4 d box */
-  if (!(r.phi.phi > 0.60 && r.phi.phi < 0.67)) fail_msg("phi = %.4f outside [0.60, 0.67]", r.phi.phi);
-  assert_abs(r.phi.phi_com, r.phi.phi, 0.03, "centre-of-mass estimate close to the union one");
-  assert_true(r.ke_per_particle < 1e-6 * 1.0);
-  assert_true(r.steps > 0 && r.spheres == 300);
+  /* This pour (ospack pour --shape sphere --particles 300 --box-d 4.5 --t-max 0.5
+   * --phi-points 200000 --replicas 24), measured over seeds 1-24: phi = 0.64059 on average,
+   * standard deviation 0.00245 from pour to pour (0.6344-0.6448).  The mean of seeds 1-4 must
+   * lie within 4 standard errors of it, the measured mean's own error included:
+   * 4 sd sqrt(1/4 + 1/24) = 0.0053.  (A build that rounds differently pours other packings,
+   * new samples of the same distribution.)  Frictionless spheres poured: the random close
+   * packing region, far from both the loose random packing (0.55) and the crystal (0.74). */
+  const double mean24 = 0.64059, sd = 0.00245, tol = 4 * sd * sqrt(1.0 / 4 + 1.0 / 24);
+  double sum = 0.0;
+  for (int k = 0; k < 4; k++) {
+    c.seed = 1 + (uint64_t)k;
+    osp_pour_result r;
+    int st = osp_pour_run(&sh, &par, &c, &r, NULL);
+    if (st) fail_msg("pour failed (seed %d): %s", k + 1, osp_error_message());
+    /* the centre-of-mass estimate: over the same 24 seeds phi_com - phi had a standard
+     * deviation of 0.0078 (the slab of a 4.5 d box holds few centres), at most 0.0165 */
+    assert_abs(r.phi.phi_com, r.phi.phi, 0.03, "centre-of-mass estimate close to the union one");
+    assert_true(r.ke_per_particle < 1e-6 * 1.0);
+    assert_true(r.steps > 0 && r.spheres == 300);
+    sum += r.phi.phi;
+  }
+  const double mean = sum / 4;
+  if (!(fabs(mean - mean24) <= tol))
+    fail_msg("phi = %.4f (mean of seeds 1-4) outside [%.4f, %.4f], the measured %.4f +- 4 standard "
+             "errors", mean, mean24 - tol, mean24 + tol, mean24);
 }
+
+#ifdef _OPENMP
+/* The first place where n doubles of a and b differ (-1: none). */
+static int first_difference(const double *a, const double *b, int n)
+{
+  for (int i = 0; i < n; i++)
+    if (memcmp(&a[i], &b[i], sizeof a[i])) return i;
+  return -1;
+}
+
+/* Fail unless two pours of the same seed left the same state to the bit: every sphere's
+ * position and velocity, every body's centre of mass, velocity, orientation quaternion and
+ * angular momentum, in the same (Morton) order. */
+static void assert_same_state(const osp_system *a, const osp_system *b, const char *what)
+{
+  assert_int_equal(a->nsph, b->nsph);
+  assert_int_equal(a->nbody, b->nbody);
+  assert_memory_equal(a->id, b->id, (size_t)a->nbody * sizeof a->id[0]);
+  const struct {
+    const char *name;
+    const double *pa, *pb;
+    int n;
+  } f[] = {
+      {"sphere x", a->x, b->x, a->nsph},     {"sphere y", a->y, b->y, a->nsph},
+      {"sphere z", a->z, b->z, a->nsph},     {"sphere vx", a->vx, b->vx, a->nsph},
+      {"sphere vy", a->vy, b->vy, a->nsph},  {"sphere vz", a->vz, b->vz, a->nsph},
+      {"body X", a->X, b->X, a->nbody},      {"body Y", a->Y, b->Y, a->nbody},
+      {"body Z", a->Z, b->Z, a->nbody},      {"body VX", a->VX, b->VX, a->nbody},
+      {"body VY", a->VY, b->VY, a->nbody},   {"body VZ", a->VZ, b->VZ, a->nbody},
+      {"body q0", a->q0, b->q0, a->nbody},   {"body q1", a->q1, b->q1, a->nbody},
+      {"body q2", a->q2, b->q2, a->nbody},   {"body q3", a->q3, b->q3, a->nbody},
+      {"body Lb1", a->Lb1, b->Lb1, a->nbody}, {"body Lb2", a->Lb2, b->Lb2, a->nbody},
+      {"body Lb3", a->Lb3, b->Lb3, a->nbody},
+  };
+  for (unsigned k = 0; k < sizeof f / sizeof f[0]; k++) {
+    const int i = first_difference(f[k].pa, f[k].pb, f[k].n);
+    if (i >= 0)
+      fail_msg("%s: %s[%d] differs from the 1-thread pour (%.17g, %.17g)", what, f[k].name, i,
+               f[k].pa[i], f[k].pb[i]);
+  }
+  assert_true(a->step == b->step);
+}
+#endif
 
 static void test_blow_up_is_reported(void **state)
 {
@@ -116,10 +177,9 @@ static void test_deterministic_across_threads(void **state)
       osp_sim_repart_tol = tol0;
       if (st && st != OSP_EFAILED) fail_msg("pour failed on %d threads: %s", teams[k], osp_error_message());
       assert_true(k1 && k2);
-      for (int i = 0; i < k1->sys->nsph; i++)
-        if (k1->sys->z[i] != k2->sys->z[i] || k1->sys->x[i] != k2->sys->x[i])
-          fail_msg("%d threads%s: sphere %d differs from the 1-thread pour", teams[k],
-                   pass ? ", new splits every 7 steps" : "", i);
+      char what[64];
+      snprintf(what, sizeof what, "%d threads%s", teams[k], pass ? ", new splits every 7 steps" : "");
+      assert_same_state(k1->sys, k2->sys, what);
       assert_true(r1.steps == r2.steps);
       if (pass) reparts += k2->reparts;
       osp_sim_destroy(&k2);

@@ -1,5 +1,32 @@
 # ctest: one executable per module (tests/test_*.c, cmocka) and end-to-end scripts (tests/cli_*.sh).
 # A test whose file name contains "_long" gets LABELS long.
+
+# TIMEOUT of every test, so that a hang fails (CI included) instead of stalling: about 5x the
+# test's time in the slowest build .ci/run makes (native with ASan + UBSan; cli_valgrind in the
+# portable build) on a 2-vCPU machine shared with other work, measured seconds beside each, and
+# at least 60 s; a test not listed here took at most 12 s and gets 60 s.
+set(OSP_TEST_TIMEOUTS
+    test_pour 900           # 171 s
+    cli_optimize_resume 1000 # 190 s
+    cli_optimize 300        # 59 s
+    cli_optimize_mpi 300    # 56 s
+    cli_disk 240            # 41 s
+    cli_valgrind 450        # 80 s
+    cli_gofr 90             # 16 s
+    cli_pour 90             # 15 s
+    cli_bench 90            # 11 s
+    cli_bench_cmaes_long 300 # 55 s
+)
+function(osp_test_timeout name)
+  list(FIND OSP_TEST_TIMEOUTS ${name} i)
+  set(seconds 60)
+  if(i GREATER -1)
+    math(EXPR i "${i} + 1")
+    list(GET OSP_TEST_TIMEOUTS ${i} seconds)
+  endif()
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${seconds})
+endfunction()
+
 file(GLOB OSP_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${OSP_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
@@ -9,6 +36,7 @@ foreach(src ${OSP_UNIT_TESTS})
   add_test(NAME ${name} COMMAND ${name})
   # exit 77: a test that cannot check something in this build (testutil.h, osp_skip)
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" SKIP_RETURN_CODE 77)
+  osp_test_timeout(${name})
   if(name MATCHES "_long")
     set_tests_properties(${name} PROPERTIES LABELS long)
   endif()
@@ -20,6 +48,7 @@ foreach(src ${OSP_CLI_TESTS})
   add_test(NAME ${name} COMMAND bash ${src} $<TARGET_FILE:ospack_exe> ${CMAKE_CURRENT_SOURCE_DIR})
   # exit 77: the script cannot test here (e.g. cli_disk.sh without mount rights) and says why
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+  osp_test_timeout(${name})
   if(name MATCHES "_long")
     set_tests_properties(${name} PROPERTIES LABELS long)
   endif()

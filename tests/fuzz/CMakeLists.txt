@@ -16,4 +16,5 @@ foreach(t ${OSP_FUZZ_TARGETS})
   endif()
   target_link_libraries(${t} PRIVATE ospack_driver)
   set_tests_properties(${t} PROPERTIES LABELS fuzz ENVIRONMENT "OMP_NUM_THREADS=1" SKIP_RETURN_CODE 77)
+  osp_test_timeout(${t}) # tests/CMakeLists.txt
 endforeach()

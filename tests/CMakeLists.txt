@@ -4,18 +4,18 @@
 # TIMEOUT of every test, so that a hang fails (CI included) instead of stalling: about 5x the
 # test's time in the slowest build .ci/run makes (native with ASan + UBSan; cli_valgrind in the
 # portable build) on a 2-vCPU machine shared with other work, measured seconds beside each, and
-# at least 60 s; a test not listed here took at most 12 s and gets 60 s.
+# at least 60 s; a test not listed here took at most 8 s and gets 60 s.
 set(OSP_TEST_TIMEOUTS
-    test_pour 900           # 171 s
+    test_pour 800           # 150 s
     cli_optimize_resume 1000 # 190 s
     cli_optimize 300        # 59 s
     cli_optimize_mpi 300    # 56 s
     cli_disk 240            # 41 s
     cli_valgrind 450        # 80 s
     cli_gofr 90             # 16 s
-    cli_pour 90             # 15 s
+    cli_pour 90             # 13 s
     cli_bench 90            # 11 s
-    cli_bench_cmaes_long 300 # 55 s
+    cli_bench_cmaes_long 150 # 26 s
 )
 function(osp_test_timeout name)
   list(FIND OSP_TEST_TIMEOUTS ${name} i)

@@ -15,5 +15,6 @@ foreach(t ${OSP_FUZZ_TARGETS})
     add_test(NAME ${t} COMMAND ${t} ${corpus})
   endif()
   target_link_libraries(${t} PRIVATE ospack_driver)
-  set_tests_properties(${t} PROPERTIES LABELS fuzz ENVIRONMENT "OMP_NUM_THREADS=1")
+  set_tests_properties(${t} PROPERTIES LABELS fuzz ENVIRONMENT "OMP_NUM_THREADS=1" SKIP_RETURN_CODE 77)
+  osp_test_timeout(${t}) # tests/CMakeLists.txt
 endforeach()

@@ -16,6 +16,8 @@ set(OSP_TEST_TIMEOUTS
     cli_pour 90             # 13 s
     cli_bench 90            # 11 s
     cli_bench_cmaes_long 150 # 26 s
+    test_protocol 300       # 10 s in the native build on the shared machine
+    test_timestep 120       # 3 s in the native build
 )
 function(osp_test_timeout name)
   list(FIND OSP_TEST_TIMEOUTS ${name} i)

@@ -19,6 +19,28 @@ void cli_error(const char *cmd, const char *fmt, ...)
   va_end(ap);
 }
 
+int cli_parse_list(const char *cmd, const char *flag, const char *text, double *v, int cap)
+{
+  int n = 0;
+  const char *p = text;
+  for (;;) {
+    char *end;
+    errno = 0;
+    double x = strtod(p, &end);
+    if (end == p || errno == ERANGE || !isfinite(x) || (*end != ',' && *end != '\0')) {
+      cli_error(cmd, "--%s: '%s' is not a comma-separated list of numbers", flag, text);
+      return -1;
+    }
+    if (n == cap) {
+      cli_error(cmd, "--%s: more than %d numbers", flag, cap);
+      return -1;
+    }
+    v[n++] = x;
+    if (*end == '\0') return n;
+    p = end + 1;
+  }
+}
+
 void cli_help(FILE *fp, const char *cmd, const char *usage, const cli_opt *opts, int nopts)
 {
   fprintf(fp, "usage: ospack %s %s\n\noptions:\n", cmd, usage ? usage : "[options]");

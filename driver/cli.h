@@ -44,4 +44,9 @@ void cli_help(FILE *fp, const char *cmd, const char *usage, const cli_opt *opts,
 /** Report one problem in the house format ("ospack CMD: message") on stderr. */
 void cli_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/** Parse "a,b,c" (finite numbers, at most cap) into v for flag `--flag`; the count, or -1 with
+ *  one message printed ("--flag: 'TEXT' is not a comma-separated list of numbers", "--flag:
+ *  more than CAP numbers"). */
+int cli_parse_list(const char *cmd, const char *flag, const char *text, double *v, int cap);
+
 #endif

@@ -17,33 +17,17 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Parse a comma-separated list of at most cap numbers in [lo, hi]; 0 on success. */
+/* A comma-separated list of at most cap numbers in [lo, hi]; 0 on success. */
 static int parse_list(const char *cmd, const char *flag, const char *text, double lo, double hi,
                       double *v, int cap, int *n)
 {
-  *n = 0;
-  const char *p = text;
-  while (*p) {
-    char *end;
-    double x = strtod(p, &end);
-    if (end == p || !(x >= lo && x <= hi) || *n >= cap) {
-      cli_error(cmd, "--%s '%s': want at most %d comma-separated numbers in [%g, %g]", flag, text,
-                cap, lo, hi);
+  *n = cli_parse_list(cmd, flag, text, v, cap);
+  if (*n < 0) return 1;
+  for (int k = 0; k < *n; k++)
+    if (!(v[k] >= lo && v[k] <= hi)) {
+      cli_error(cmd, "--%s '%s': %g is outside [%g, %g]", flag, text, v[k], lo, hi);
       return 1;
     }
-    v[(*n)++] = x;
-    p = end;
-    if (*p == ',')
-      p++;
-    else if (*p) {
-      cli_error(cmd, "--%s '%s': want comma-separated numbers", flag, text);
-      return 1;
-    }
-  }
-  if (*n == 0) {
-    cli_error(cmd, "--%s: empty list", flag);
-    return 1;
-  }
   return 0;
 }
 

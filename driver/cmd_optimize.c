@@ -40,29 +40,6 @@ static const char *const new_run_only[] = {
     "check-every", "uh", "bed-d", "insert", "quench", "screen", "screen-bed-d", "screen-box-d",
     "screen-phi-points"};
 
-/* "a,b,c" -> v[]; returns the count, or -1 (message printed) on a bad entry. */
-static int parse_list(const char *s, double *v, int cap)
-{
-  int n = 0;
-  const char *p = s;
-  for (;;) {
-    char *end;
-    errno = 0;
-    double x = strtod(p, &end);
-    if (end == p || errno == ERANGE || !isfinite(x) || (*end != ',' && *end != '\0')) {
-      cli_error(CMD, "--x0: '%s' is not a comma-separated list of numbers", s);
-      return -1;
-    }
-    if (n == cap) {
-      cli_error(CMD, "--x0: more than %d numbers", cap);
-      return -1;
-    }
-    v[n++] = x;
-    if (*end == '\0') return n;
-    p = end + 1;
-  }
-}
-
 /* Print an osp_opt_check message one problem per line. */
 static void report_lines(const char *msg)
 {
@@ -197,7 +174,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
     c.pour.phi_points = points;
     c.pour.check_every = (int)check;
     if (x0 && !resume) {
-      int np = parse_list(x0, c.x0, OSP_OPT_MAX_PARAMS);
+      int np = cli_parse_list(CMD, "x0", x0, c.x0, OSP_OPT_MAX_PARAMS);
       if (np < 0) bad++;
       else if (np != osp_opt_nparams(c.spheres)) {
         cli_error(CMD, "--x0 has %d numbers; %d spheres need %d (r0 then r, theta, phi, o per sphere)", np,

@@ -5,7 +5,6 @@
 
 #include "ospack/error.h"
 
-#include <errno.h>
 #include <math.h>
 
 #include <stdlib.h>
@@ -60,24 +59,8 @@ static int parse_axes(const char *cmd, const char *txt, double ax[3])
 static int build_genome(const char *cmd, const char *list, osp_shape *out)
 {
   double p[OSP_OPT_MAX_PARAMS];
-  int n = 0;
-  const char *q = list;
-  for (;;) {
-    char *end;
-    errno = 0;
-    double x = strtod(q, &end);
-    if (end == q || errno == ERANGE || !isfinite(x) || (*end != ',' && *end != '\0')) {
-      cli_error(cmd, "--shape genome:%s: not a comma-separated list of numbers", list);
-      return 1;
-    }
-    if (n == OSP_OPT_MAX_PARAMS) {
-      cli_error(cmd, "--shape genome: more than %d numbers", OSP_OPT_MAX_PARAMS);
-      return 1;
-    }
-    p[n++] = x;
-    if (*end == '\0') break;
-    q = end + 1;
-  }
+  int n = cli_parse_list(cmd, "shape genome", list, p, OSP_OPT_MAX_PARAMS);
+  if (n < 0) return 1;
   if ((n - 1) % 4 != 0) {
     cli_error(cmd, "--shape genome: %d numbers; k spheres take 1 + 4 (k - 1) (r0, then r, theta, "
               "phi, o per sphere)", n);

@@ -105,7 +105,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
        "at a tenth of its cost or less (perf/screening-study); the distribution mean's re-pours "
        "get the full pour (--particles, --box-d, --phi-points); 0: every pour is the full pour [1]", 0},
       {"screen-bed-d", 0, CLI_REAL, &c.screen_bed_d, 5.5, 1e4, "H", "screening bed height in bounding diameters [8]", 0},
-      {"screen-box-d", 0, CLI_REAL, &c.screen_box_d, 1, 1000, "X", "screening box side in volume-equivalent diameters [4]", 0},
+      {"screen-box-d", 0, CLI_REAL, &c.screen_box_d, 1, 1000, "X", "screening box side in volume-equivalent diameters (not a whole number: 4 sphere diameters let spheres crystallise) [4.5]", 0},
       {"screen-phi-points", 0, CLI_INT, &screen_points, 1000, 1e10, "P", "screening Sobol points for phi [1000000]", 0},
       {"quench", 0, CLI_INT, &quench, 0, 1, "0|1", "FIRE quench at the end of each pour (see ospack pour --help) [1]", 0},
       {"stiffness", 0, CLI_REAL, &c.pour.stiffness, 0, 1, "X",

@@ -169,7 +169,7 @@ void osp_opt_defaults(osp_opt_config *c)
   osp_pour_defaults(&c->pour);
   c->screen = 1;
   c->screen_bed_d = 8.0;
-  c->screen_box_d = 4.0;
+  c->screen_box_d = 4.5;
   c->screen_phi_points = 1000000;
 }
 

@@ -80,7 +80,7 @@ typedef struct osp_opt_config {
                           //!< screen_bed_d bounding diameters in a box of screen_box_d, phi from
                           //!< screen_phi_points (1)
   double screen_bed_d;    //!< (8)
-  double screen_box_d;    //!< (4)
+  double screen_box_d;    //!< (4.5)
   long screen_phi_points; //!< (1000000)
 } osp_opt_config;
 

@@ -24,6 +24,12 @@ static osp_shape one_sphere(double r)
   return s;
 }
 
+static void defaults(osp_params *par, osp_pour_config *c)
+{
+  osp_params_defaults(par);
+  osp_pour_defaults(c);
+}
+
 static osp_shape preset(const char *name)
 {
   osp_shape sh;
@@ -66,9 +72,8 @@ static void drop_one(double r, double *stiff, double *seen)
 {
   osp_shape sh = one_sphere(r);
   osp_params par;
-  osp_params_defaults(&par);
   osp_pour_config c;
-  osp_pour_defaults(&c);
+  defaults(&par, &c);
   c.particles = 1;
   c.box = 20 * r;
   c.check_every = 1;
@@ -126,9 +131,8 @@ static void test_stiffness_rule_drop(void **state)
   /* an explicit stiffness is honoured, whatever it gives */
   osp_shape sh = one_sphere(2e-3);
   osp_params par;
-  osp_params_defaults(&par);
   osp_pour_config c;
-  osp_pour_defaults(&c);
+  defaults(&par, &c);
   c.particles = 1;
   c.box = 0.04;
   c.stiffness = 0.003;
@@ -183,9 +187,8 @@ static void test_rain_layers(void **state)
   (void)state;
   osp_shape sh = preset("sphere");
   osp_params par;
-  osp_params_defaults(&par);
   osp_pour_config c;
-  osp_pour_defaults(&c);
+  defaults(&par, &c);
   c.particles = 360;
   c.box_d = 4.5;
   c.layer_d = 8.0; /* 0.25 x 4.5^2 x 8 / (pi/6) = 77 per layer: 5 layers */
@@ -213,9 +216,8 @@ static void test_small_spheres_pour(void **state)
   (void)state;
   osp_shape sh = preset("touching-trimer");
   osp_params par;
-  osp_params_defaults(&par);
   osp_pour_config c;
-  osp_pour_defaults(&c);
+  defaults(&par, &c);
   c.bed_d = 8.0; /* a slab of ~3 d, whatever the shape's size */
   c.box_d = 4.0;
   c.t_max = 0.25;
@@ -236,9 +238,8 @@ static void test_quench_to_rest(void **state)
   (void)state;
   osp_shape sh = preset("sphere");
   osp_params par;
-  osp_params_defaults(&par);
   osp_pour_config c;
-  osp_pour_defaults(&c);
+  defaults(&par, &c);
   c.particles = 120;
   c.box_d = 4.5;
   c.t_max = 1.5;
@@ -273,9 +274,8 @@ static void test_bed_height(void **state)
   (void)state;
   osp_shape tri = preset("trimer");
   osp_params par;
-  osp_params_defaults(&par);
   osp_pour_config c;
-  osp_pour_defaults(&c);
+  defaults(&par, &c);
   c.bed_d = 10.0;
   c.box_d = 6.0;
   int n = osp_pour_particles(&tri, &par, &c);

@@ -4,6 +4,7 @@
 #include "optimize.h"
 
 #include "ospack/error.h"
+#include "ospack/real.h"
 
 #include <math.h>
 
@@ -53,8 +54,6 @@ static int parse_axes(const char *cmd, const char *txt, double ax[3])
   return 0;
 }
 
-#define OSP_PI_ 3.14159265358979323846
-
 /* genome:LIST -> the optimizer's shape of those parameters */
 static int build_genome(const char *cmd, const char *list, osp_shape *out)
 {
@@ -71,7 +70,7 @@ static int build_genome(const char *cmd, const char *list, osp_shape *out)
   c.spheres = 1 + (n - 1) / 4;
   for (int i = 0; i < n; i++) {
     int kind = i == 0 ? 0 : (i - 1) % 4; /* 0 radius, 1 theta, 2 phi, 3 overlap */
-    double lo = kind == 2 ? -2 * OSP_PI_ : 0.0, hi = kind == 0 ? 1.0 : (kind == 3 ? 0.999 : 2 * OSP_PI_);
+    double lo = kind == 2 ? -2 * OSP_PI : 0.0, hi = kind == 0 ? 1.0 : (kind == 3 ? 0.999 : 2 * OSP_PI);
     if (!(p[i] >= lo && p[i] <= hi)) {
       cli_error(cmd, "--shape genome: parameter %d = %g is outside [%g, %g]", i, p[i], lo, hi);
       return 1;

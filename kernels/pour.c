@@ -179,7 +179,7 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   int n = osp_pour_particles(shape, par_in, cfg);
   if (n < 1) return OSP_ERROR(OSP_ERANGE, "need at least one particle");
   if (!(cfg->stiffness >= 0 && cfg->stiffness <= 1))
-    return OSP_ERROR(OSP_ERANGE, "stiffness scale %g must be in (0, 1] (0: chosen)", cfg->stiffness);
+    return OSP_ERROR(OSP_ERANGE, "stiffness scale %g must be in [0, 1] (0: chosen by the pour)", cfg->stiffness);
   if (cfg->stiffness == 0 &&
       !(cfg->stiffness_min > 0 && cfg->stiffness_min <= 1 && cfg->overlap_impact > 0 &&
         cfg->overlap_static > 0))

@@ -38,7 +38,7 @@ static const char *const new_run_only[] = {
     "overlap-max", "replicas-incumbent", "incumbent-every", "x0", "particles", "stiffness",
     "t-max",      "phi-points", "box-d",        "ke-threshold", "restitution", "dt-frac",
     "check-every", "uh", "bed-d", "insert", "quench", "screen", "screen-bed-d", "screen-box-d",
-    "screen-phi-points"};
+    "screen-phi-points", "dt-adapt"};
 
 /* Print an osp_opt_check message one problem per line. */
 static void report_lines(const char *msg)
@@ -74,6 +74,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
   long replicas = c.replicas_incumbent, every = c.incumbent_every, threads = 0, uh = c.uh_maxevals;
   long particles = c.pour.particles, points = c.pour.phi_points, check = c.pour.check_every;
   long quench = c.pour.quench, screen = c.screen, screen_points = c.screen_phi_points;
+  long dt_adapt = c.pour.dt_adapt;
   const char *out = NULL, *resume = NULL, *x0 = NULL, *insert = "rain";
   int quiet = 0;
   cli_opt opts[] = {
@@ -108,6 +109,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
       {"screen-box-d", 0, CLI_REAL, &c.screen_box_d, 1, 1000, "X", "screening box side in volume-equivalent diameters (not a whole number: 4 sphere diameters let spheres crystallise) [4.5]", 0},
       {"screen-phi-points", 0, CLI_INT, &screen_points, 1000, 1e10, "P", "screening Sobol points for phi [1000000]", 0},
       {"quench", 0, CLI_INT, &quench, 0, 1, "0|1", "FIRE quench at the end of each pour (see ospack pour --help) [1]", 0},
+      {"dt-adapt", 0, CLI_INT, &dt_adapt, 0, 1, "0|1", "time step re-chosen from the approach speeds before the quench (see ospack pour --help) [0]", 0},
       {"stiffness", 0, CLI_REAL, &c.pour.stiffness, 0, 1, "X",
        "scale Young's modulus by X; 0: chosen per candidate, as ospack pour does [0]", 0},
       {"t-max", 0, CLI_REAL, &c.pour.t_max, 1e-4, 1000, "S", "simulated-time limit of a pour [s] [1.5]", 0},
@@ -163,6 +165,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
     c.uh_maxevals = (int)uh;
     c.pour.particles = (int)particles;
     c.pour.quench = (int)quench;
+    c.pour.dt_adapt = (int)dt_adapt;
     c.screen = (int)screen;
     c.screen_phi_points = screen_points;
     if (!strcmp(insert, "rain")) c.pour.insert = OSP_INSERT_RAIN;

@@ -49,13 +49,15 @@ static int write_initial(void *ctx, const osp_system *s)
 
 static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
 {
-  json_t *o = json_pack("{s:f, s:s, s:f, s:f, s:f, s:f, s:i, s:f, s:I, s:I, s:I}", "stiffness", r->stiffness,
+  json_t *o = json_pack("{s:f, s:s, s:f, s:f, s:f, s:f, s:i, s:f, s:I, s:I, s:I, s:f, s:f}",
+                        "stiffness", r->stiffness,
                         "stiffness_by", osp_stiffness_by_names[r->stiffness_by], "v_design",
                         r->v_design, "overlap_impact_expected", r->overlap_impact,
                         "overlap_static_expected", r->overlap_static, "overlap_deepest",
                         r->overlap_seen, "layers", r->layers, "t_quench", r->t_quench,
                         "quench_steps", (json_int_t)r->quench_steps, "fire_looks",
-                        (json_int_t)r->fire_looks, "fire_stops", (json_int_t)r->fire_stops);
+                        (json_int_t)r->fire_looks, "fire_stops", (json_int_t)r->fire_stops,
+                        "dt_min", r->dt_min, "dt_max", r->dt_max);
   json_t *p = json_pack("{s:I, s:f, s:f, s:f, s:[f,f,f], s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:s,"
                    " s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:I}",
                    "seed", (json_int_t)seed, "phi", r->phi.phi, "phi_err", r->phi.phi_err,

@@ -52,9 +52,9 @@
 #endif
 
 #define CK_MAGIC "ospack-optimize-checkpoint"
-#define CK_VERSION 3 /* 2: uh_maxevals; version 1 files are read as uh off.  3: the insertion,
+#define CK_VERSION 4 /* 2: uh_maxevals; version 1 files are read as uh off.  3: the insertion,
                           * bed and stiffness rules; older files are read as the column pour
-                          * with the stiffness they give */
+                          * with the stiffness they give.  4: dt_adapt; older files: fixed dt */
 #define CK_END "optimizer-end"
 #define CK_MAX_BYTES ((size_t)1 << 30)
 #define NCOL 10 /* history columns */
@@ -351,6 +351,7 @@ int osp_opt_check(const osp_opt_config *c)
   RANGE("quench_force", pc->quench_force, 1e-8, 1);
   RANGE("fire_every", pc->fire_every, 1, 1e6);
   RANGE("fire_tc_frac", pc->fire_tc_frac, 2, 1e4);
+  RANGE("dt_adapt", pc->dt_adapt, 0, 1);
   RANGE("screen", c->screen, 0, 1);
   RANGE("screen_bed_d", c->screen_bed_d, 5.5, 1e4);
   if (pc->bed_d > 0 && pc->bed_d < 5.5)
@@ -540,6 +541,7 @@ static int write_checkpoint(osp_opt *o)
   osp_rec_put_1d(w, "screen_bed_d", c->screen_bed_d);
   osp_rec_put_1d(w, "screen_box_d", c->screen_box_d);
   osp_rec_put_1l(w, "screen_phi_points", c->screen_phi_points);
+  osp_rec_put_1l(w, "dt_adapt", pc->dt_adapt);
   osp_rec_put_1d(w, "wall", o->wall_before + (osp_wtime() - o->t_open));
   osp_rec_put_1l(w, "nrow", o->nrow);
   osp_rec_put_d(w, "rows", o->rows, o->nrow * NCOL);
@@ -695,8 +697,9 @@ static void log_config(osp_opt *o)
              c->screen_bed_d, c->screen_box_d, c->screen_phi_points);
   else
     log_line(o, "no screening: every candidate gets the full pour");
-  log_line(o, "pour: quench %s (from KE/particle < %g m g d, at rest below %g m g)",
-           c->pour.quench ? "on" : "off", c->pour.quench_ke, c->pour.quench_force);
+  log_line(o, "pour: quench %s (from KE/particle < %g m g d, at rest below %g m g), dt %s",
+           c->pour.quench ? "on" : "off", c->pour.quench_ke, c->pour.quench_force,
+           c->pour.dt_adapt ? "re-chosen from the approach speeds until the quench" : "fixed");
   log_line(o, "execution: %d thread(s) x %d rank(s)", threads, o->size);
   if (c->has_x0) {
     char line[8192];
@@ -830,10 +833,12 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
     c->screen_bed_d = osp_rec_get_1d(r, "screen_bed_d");
     c->screen_box_d = osp_rec_get_1d(r, "screen_box_d");
     c->screen_phi_points = osp_rec_get_1l(r, "screen_phi_points");
+    pc->dt_adapt = version >= 4 ? (int)osp_rec_get_1l(r, "dt_adapt") : 0;
   } else {
     /* the pour of the build that wrote it: one column, no quench, no screening */
     pc->insert = OSP_INSERT_COLUMN;
     pc->quench = 0;
+    pc->dt_adapt = 0;
     c->screen = 0;
   }
   o->wall_before = osp_rec_get_1d(r, "wall");

@@ -15,6 +15,7 @@ void pour_arg_defaults(pour_arg *pa)
   pa->sort_every = pa->par.sort_every;
   pa->insert = "rain";
   pa->quench = pa->cfg.quench;
+  pa->dt_adapt = pa->cfg.dt_adapt;
 }
 
 void pour_arg_options(pour_arg *pa, cli_opt *o)
@@ -65,6 +66,9 @@ void pour_arg_options(pour_arg *pa, cli_opt *o)
       {"quench", 0, CLI_INT, &pa->quench, 0, 1, "0|1",
        "1: once the impacts are over (KE/particle < --quench-ke m g d) a FIRE quench takes the bed "
        "to rest; 0: settle by the dynamics alone [1]", 0},
+      {"dt-adapt", 0, CLI_INT, &pa->dt_adapt, 0, 1, "0|1",
+       "1: before the quench, dt re-chosen every 5 steps as t_c(2 x the fastest sphere) / "
+       "--dt-frac, at most t_c / --fire-tc-frac; 0: dt = t_c / --dt-frac throughout [0]", 0},
       {"quench-ke", 0, CLI_REAL, &cfg->quench_ke, 1e-12, 1e3, "X",
        "the quench begins when KE/particle < X m g d [1e-4]", 0},
       {"fire-tc-frac", 0, CLI_REAL, &cfg->fire_tc_frac, 2, 1e4, "X",
@@ -105,6 +109,7 @@ int pour_arg_finish(const char *cmd, pour_arg *pa)
     bad++;
   }
   pa->cfg.quench = (int)pa->quench;
+  pa->cfg.dt_adapt = (int)pa->dt_adapt;
   pa->cfg.particles = (int)pa->particles;
   pa->cfg.seed = (uint64_t)pa->seed;
   pa->cfg.check_every = (int)pa->check;

@@ -19,11 +19,12 @@ typedef struct pour_arg {
   int ref;             //!< --reference-kernel
   const char *insert;  //!< --insert rain|column
   long quench;         //!< --quench
+  long dt_adapt;       //!< --dt-adapt
 } pour_arg;
 
 void pour_arg_defaults(pour_arg *pa);
 
-#define POUR_ARG_NOPTS 31
+#define POUR_ARG_NOPTS 32
 
 /** Write the POUR_ARG_NOPTS options into opts[0..POUR_ARG_NOPTS). */
 void pour_arg_options(pour_arg *pa, cli_opt *opts);

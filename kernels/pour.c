@@ -44,6 +44,7 @@ void osp_pour_defaults(osp_pour_config *c)
   c->quench_ke = 1e-4;
   c->fire_every = 5;
   c->fire_tc_frac = 10.0;
+  c->dt_adapt = 0;
 }
 
 static double bed_height(const osp_system *s)
@@ -164,6 +165,65 @@ static int insert_layer(osp_system *s, const osp_shape *shape, const osp_pour_co
   return osp_insert_layer(s, b0, b1, *bed_top + gap, H, rng, z_top);
 }
 
+/* dt_adapt: the step before the quench, at the contact time of a bound on the approach speed
+ * of any contact in progress / dt_frac, at most cap.
+ *
+ * Two spheres meet at most at the sum of their speeds, and gravity adds at most g t to each over
+ * t = 3 looks: b = 2 |v|max + 6 g t_look bounds the speed of a contact beginning before the next
+ * look.  A contact lasts its own contact time t_c(u) = C u^(-1/5), so one that began at a look
+ * t0 < t and is still going at t had u <= b(t0) and u < U(t - t0) = (C / (t - t0))^5: the step
+ * at t is chosen for max(b(t), max over past looks of min(b(t0), U(t - t0))), never for the
+ * speed a contact has slowed to at its deepest. */
+#define ADAPT_LOOKS 256
+typedef struct adapt_dt {
+  double m, rmax, Estar, frac, cap, C; /* C = t_c(1 m/s) [s] */
+  double t0[ADAPT_LOOKS], b[ADAPT_LOOKS];
+  int n, head;
+} adapt_dt;
+
+static void adapt_init(adapt_dt *a, const osp_system *s, double m, double frac, double cap)
+{
+  a->m = m;
+  a->rmax = s->rmax;
+  a->Estar = s->hertz.E_star;
+  a->frac = frac;
+  a->cap = cap;
+  a->C = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, 1.0);
+  a->n = a->head = 0;
+}
+
+static double adapt_next(adapt_dt *a, const osp_system *s, double t, int every)
+{
+  double v2 = 0.0;
+  for (int i = 0; i < s->nsph; i++)
+    v2 = fmax(v2, s->vx[i] * s->vx[i] + s->vy[i] * s->vy[i] + s->vz[i] * s->vz[i]);
+  double b = 2.0 * sqrt(v2) + 2.0 * s->par.g * 3.0 * every * s->dt;
+  double B = b;
+  int keep = 0; /* the looks that can still matter, oldest first, compacted in place */
+  for (int k = 0; k < a->n; k++) {
+    int i = (a->head + k) % ADAPT_LOOKS;
+    double u = a->C / (t - a->t0[i]);
+    u = u * u * u * u * u;
+    double c = fmin(a->b[i], u);
+    if (!(u > b)) continue; /* no contact of that look can outlast this bound */
+    B = fmax(B, c);
+    int j = (a->head + keep++) % ADAPT_LOOKS;
+    a->t0[j] = a->t0[i];
+    a->b[j] = a->b[i];
+  }
+  a->n = keep;
+  if (a->n == ADAPT_LOOKS) { /* the oldest goes: its contacts have long ended */
+    a->head = (a->head + 1) % ADAPT_LOOKS;
+    a->n--;
+  }
+  int j = (a->head + a->n++) % ADAPT_LOOKS;
+  a->t0[j] = t;
+  a->b[j] = b;
+  if (!(B > 0)) return a->cap;
+  double dt = a->C * pow(B, -0.2) / a->frac;
+  return dt < a->cap ? dt : a->cap;
+}
+
 static void add_timers(osp_pour_result *res, const osp_sim *sim)
 {
   for (int t = 0; t < OSP_T_COUNT; t++) res->timers[t] += sim->timer[t];
@@ -227,6 +287,12 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   }
   res->t_contact = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, v);
   s->dt = par.dt > 0 ? par.dt : res->t_contact / par.dt_frac;
+  res->dt = s->dt;
+  const int adapt = cfg->dt_adapt && !(par.dt > 0);
+  const double dt_cap = fmax(s->dt, res->t_contact / cfg->fire_tc_frac);
+  res->dt_min = res->dt_max = s->dt;
+  adapt_dt adapt_state;
+  adapt_init(&adapt_state, s, s->mass[0], par.dt_frac, dt_cap);
   if (cfg->on_start && (st = cfg->on_start(cfg->on_start_ctx, s)) != 0) {
     osp_system_destroy(&s);
     return st;
@@ -255,7 +321,7 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   const double f_eq = cfg->quench_force * m * par.g, t_eq = f_eq * d;
   const double quench_thr = cfg->quench_ke * m * par.g * d;
   for (;;) {
-    long chunk = quench ? cfg->fire_every : cfg->check_every - since_check;
+    long chunk = quench || adapt ? cfg->fire_every : cfg->check_every - since_check;
     if (chunk > cfg->check_every - since_check) chunk = cfg->check_every - since_check;
     st = osp_sim_run(sim, chunk);
     if (st) break;
@@ -268,7 +334,17 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
         s->dt = dt_new;
       }
       res->quench_steps += chunk;
+    } else if (adapt) {
+      double dt_new = adapt_next(&adapt_state, s, t_base + (double)(s->step - step_base) * s->dt,
+                                 cfg->fire_every);
+      if (dt_new != s->dt) {
+        t_base += (double)(s->step - step_base) * s->dt;
+        step_base = s->step;
+        s->dt = dt_new;
+      }
     }
+    res->dt_min = fmin(res->dt_min, s->dt);
+    res->dt_max = fmax(res->dt_max, s->dt);
     if (since_check < cfg->check_every) continue;
     since_check = 0;
     double deepest = 0.0;
@@ -345,7 +421,6 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   res->spheres = s->nsph;
   res->layers = layers;
   res->box = box;
-  res->dt = quench ? fire.dt_md : s->dt;
   res->t_fall = t_layer + t_fall;
   res->alpha = s->hertz.alpha;
   res->ke_threshold = ke_thr;

@@ -268,6 +268,64 @@ static void test_quench_to_rest(void **state)
   assert_true(r.stop != OSP_STOP_EQUILIBRIUM);
 }
 
+/* One sphere dropped on the floor, dt fixed or adapted (dt_adapt): the rebound speed, from the
+ * body's energy in flight after the bounce, against the requested restitution; the adapted
+ * step grows while the sphere is slow and never exceeds its cap. */
+static double drop_restitution(int adapt, double box_r, osp_pour_result *res)
+{
+  const double r = 2e-3;
+  osp_shape sh = one_sphere(r);
+  osp_params par;
+  osp_pour_config c;
+  defaults(&par, &c);
+  c.particles = 1;
+  c.box = box_r * r;
+  c.phi_column = 0.001;
+  c.phi_points = 1000;
+  c.dt_adapt = adapt;
+  double z[2] = {0, 0};
+  c.on_start = record_start;
+  c.on_start_ctx = z;
+  /* past the bounce (a fall of ~2 cm takes ~65 ms), before the apex of the rebound */
+  c.t_max = 0.08;
+  c.check_every = 5;
+  osp_sim *keep = NULL;
+  int st = osp_pour_run(&sh, &par, &c, res, &keep);
+  assert_int_equal(st, OSP_EFAILED); /* one sphere: no bed to measure */
+  assert_non_null(keep);
+  const osp_system *s = keep->sys;
+  double v_in = sqrt(2.0 * par.g * (z[0] - z[1]));
+  assert_true(s->Z[0] > r && s->VZ[0] > 0); /* in flight, rising */
+  double v_out = sqrt(s->VZ[0] * s->VZ[0] + 2.0 * par.g * (s->Z[0] - r));
+  osp_sim_destroy(&keep);
+  return v_out / v_in / par.e;
+}
+
+static void test_dt_adapt_drop(void **state)
+{
+  (void)state;
+  osp_pour_result fixed, adapted;
+  /* four drop heights (the layer's height goes with the box), so four phases of the step at
+   * the touch: their mean is the restitution a pour's contacts see */
+  double e_fixed = 0.0, e_adapt = 0.0;
+  for (int k = 0; k < 4; k++) {
+    double ef = drop_restitution(0, 20.0 + 0.37 * k, &fixed);
+    double ea = drop_restitution(1, 20.0 + 0.37 * k, &adapted);
+    print_message("drop %d: restitution / requested, fixed dt %.5f, adapted %.5f\n", k, ef, ea);
+    e_fixed += ef / 4;
+    e_adapt += ea / 4;
+    /* the fixed step is the design step; the adapted one starts at its cap (at rest),
+     * t_c / 10, and is finest at the impact */
+    assert_true(fixed.dt_min == fixed.dt && fixed.dt_max == fixed.dt);
+    assert_rel(adapted.dt_max, adapted.t_contact / 10.0, 1e-12, "adapted dt capped at t_c / 10");
+    assert_true(adapted.dt_min < adapted.dt && adapted.dt_min > 0.5 * adapted.dt);
+    assert_true(adapted.steps < fixed.steps);
+  }
+  /* the adapted step resolves every impact at least as finely as the design step does */
+  if (!(fabs(e_adapt - 1.0) < 0.01 && fabs(e_adapt - 1.0) <= fabs(e_fixed - 1.0) + 1e-3))
+    fail_msg("phase-mean restitution / requested: fixed dt %.4f, adapted %.4f", e_fixed, e_adapt);
+}
+
 /* bed_d: the particle count follows the shape's bounding diameter and volume. */
 static void test_bed_height(void **state)
 {
@@ -295,6 +353,7 @@ int main(void)
       cmocka_unit_test(test_small_spheres_pour),
       cmocka_unit_test(test_bed_height),
       cmocka_unit_test(test_quench_to_rest),
+      cmocka_unit_test(test_dt_adapt_drop),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -63,7 +63,10 @@ typedef struct osp_pour_config {
   int quench;           //!< 1: once the impacts are over, FIRE takes the bed to rest (quench.h)
   double quench_ke;     //!< the quench begins when KE per particle < this x m g d (after the last layer's fall)
   double quench_force;  //!< at rest: on every body net force < this x m g, torque < this x m g d (1e-2) and kinetic energy < ke_threshold x m g d
-  int fire_every;       //!< steps between FIRE looks (5)
+  int fire_every;       //!< steps between FIRE looks (5), and between the looks of dt_adapt
+  int dt_adapt;         //!< 1: before the quench, dt re-chosen every fire_every steps as t_c(bound) / dt_frac,
+                        //!< bound = 2 x the fastest sphere + what gravity adds in 3 looks, at most
+                        //!< the contact time / fire_tc_frac (never with an explicit dt); 0: dt fixed
   double fire_tc_frac;  //!< FIRE's largest step: the contact time / this (10), at least the MD step
   double stiffness;     //!< E scale factor (E_used = E x stiffness); 0: chosen by the pour (2.)
   double stiffness_min; //!< chosen stiffness: at least this (0.01)
@@ -116,7 +119,8 @@ typedef struct osp_pour_result {
   double overlap_static;//!< expected static overlap at the bottom / r_min with the E used
   double overlap_seen;  //!< deepest overlap met at the checks / radius
   double box;           //!< lateral box side [m]
-  double dt;            //!< time step [s]
+  double dt;            //!< time step [s] (the design step t_contact / dt_frac, or the given one)
+  double dt_min, dt_max;//!< smallest and largest step taken [s]
   double t_contact;     //!< contact time used for dt [s]
   double alpha;         //!< damping coefficient used for the restitution (hertz.h)
   double t_fall;        //!< free-fall time of the column top; no settling check before it [s]

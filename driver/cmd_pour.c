@@ -49,7 +49,7 @@ static int write_initial(void *ctx, const osp_system *s)
 
 static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
 {
-  json_t *o = json_pack("{s:f, s:s, s:f, s:f, s:f, s:f, s:i, s:f, s:I, s:I, s:I, s:f, s:f}",
+  json_t *o = json_pack("{s:f, s:s, s:f, s:f, s:f, s:f, s:i, s:f, s:I, s:I, s:I, s:f, s:f, s:f}",
                         "stiffness", r->stiffness,
                         "stiffness_by", osp_stiffness_by_names[r->stiffness_by], "v_design",
                         r->v_design, "overlap_impact_expected", r->overlap_impact,
@@ -57,7 +57,8 @@ static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
                         r->overlap_seen, "layers", r->layers, "t_quench", r->t_quench,
                         "quench_steps", (json_int_t)r->quench_steps, "fire_looks",
                         (json_int_t)r->fire_looks, "fire_stops", (json_int_t)r->fire_stops,
-                        "dt_min", r->dt_min, "dt_max", r->dt_max);
+                        "dt_min", r->dt_min, "dt_max", r->dt_max, "column_stretch",
+                        r->column_stretch);
   json_t *p = json_pack("{s:I, s:f, s:f, s:f, s:[f,f,f], s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:s,"
                    " s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:I}",
                    "seed", (json_int_t)seed, "phi", r->phi.phi, "phi_err", r->phi.phi_err,
@@ -217,6 +218,9 @@ int cmd_pour(int argc, char **argv)
              "smallest radius; deepest seen %.3f), %d layer%s, dt %.3e s\n",
              r->stiffness, osp_stiffness_by_names[r->stiffness_by], r->overlap_impact, r->v_design,
              r->overlap_static, r->overlap_seen, r->layers, r->layers > 1 ? "s" : "", r->dt);
+      if (r->column_stretch > 1.0)
+        printf("            insertion jammed at --column-phi %g: the column %.3gx as tall\n",
+               cfg.phi_column, r->column_stretch);
     }
     printf("phi = %.4f +- %.4f (%s)   phi_com = %.4f +- %.4f   slab %.2f-%.2f mm, d = %.3f mm\n",
            mean, err, K > 1 ? "standard error over replicas" : "integration bound", mc, errc,

@@ -4,7 +4,8 @@
  * normalised (Shoemake).  Candidates are tested against the spheres already placed through a
  * hashed cell grid of edge 2 rmax (each cell a linked list), so a test costs O(spheres per
  * body x 27 cells).  Up to 1000 N candidates are tried before giving up with an error (the
- * column is too dense: lower phi_column). */
+ * column is too dense: lower phi_column; the pour then retries in a taller column).  In a
+ * cylinder every sphere is tested against the wall, not the body's bounding sphere. */
 #include "ospack/insert.h"
 
 #include "ospack/error.h"
@@ -79,9 +80,21 @@ int osp_insert_layer(osp_system *s, int b0, int b1, double z_bottom, double H, o
     return OSP_ERROR(OSP_EINVAL, "bodies [%d, %d) are not in the system of %d", b0, b1, s->nbody);
   if (!(H > 0.0) || !isfinite(H) || !isfinite(z_bottom))
     return OSP_ERROR(OSP_ERANGE, "insertion layer of height %g m at %g m", H, z_bottom);
-  double rin = s->cyl_R - s->bound_r; /* centres of mass inside this disc */
+  /* in a cylinder: a body whose bounding sphere does not fit is refused; centres of mass are
+   * drawn from the disc where the sphere nearest the centre of mass could still be inside the
+   * wall, and every sphere is tested against the wall */
+  double rin = s->cyl_R - s->bound_r, rcom = s->cyl_R;
   if (!s->periodic && !(rin > 0))
     return OSP_ERROR(OSP_ERANGE, "cylinder radius %g m is smaller than the particle", s->cyl_R);
+  if (!s->periodic) {
+    int i0 = s->first[b0];
+    double best = INFINITY; /* the smallest (distance from the centre of mass - radius) */
+    for (int i = i0; i < i0 + s->count[b0]; i++)
+      best = fmin(best, sqrt(s->ox[i] * s->ox[i] + s->oy[i] * s->oy[i] + s->oz[i] * s->oz[i]) -
+                            s->r[i]);
+    rcom = s->cyl_R + (best < 0 ? best : 0.0);
+    if (rcom < rin) rcom = rin;
+  }
   grid g;
   double edge = 2.0 * s->rmax;
   g.nx = (int)fmax(1.0, floor(s->lx / edge));
@@ -128,8 +141,8 @@ int osp_insert_layer(osp_system *s, int b0, int b1, double z_bottom, double H, o
       if (s->periodic) {
         X = s->lx * osp_rng_uniform(rng);
         Y = s->ly * osp_rng_uniform(rng);
-      } else {
-        double rr = rin * sqrt(osp_rng_uniform(rng)), ph = 2.0 * OSP_PI * osp_rng_uniform(rng);
+      } else { /* anywhere a sphere of the body might stay inside the wall; each is tested */
+        double rr = rcom * sqrt(osp_rng_uniform(rng)), ph = 2.0 * OSP_PI * osp_rng_uniform(rng);
         X = s->cyl_R + rr * cos(ph);
         Y = s->cyl_R + rr * sin(ph);
       }
@@ -147,6 +160,10 @@ int osp_insert_layer(osp_system *s, int b0, int b1, double z_bottom, double H, o
         double py = Y + A[3] * s->ox[i] + A[4] * s->oy[i] + A[5] * s->oz[i];
         double pz = Z + A[6] * s->ox[i] + A[7] * s->oy[i] + A[8] * s->oz[i];
         if (pz < s->r[i] || overlaps(&g, s, px, py, pz, s->r[i])) ok = 0;
+        if (!s->periodic) {
+          double ex = px - s->cyl_R, ey = py - s->cyl_R, rw = s->cyl_R - s->r[i];
+          if (ex * ex + ey * ey > rw * rw) ok = 0;
+        }
         s->x[i] = px;
         s->y[i] = py;
         s->z[i] = pz;

@@ -153,16 +153,27 @@ static int layer_end(int n, int layers, int k) /* bodies of layers 0..k */
   return (k + 1) * base + (k + 1 < extra ? k + 1 : extra);
 }
 
-/* Insert layer k (bodies [b0, b1)) above the bed of bodies [0, b0), activating them. */
+/* Insert layer k (bodies [b0, b1)) above the bed of bodies [0, b0), activating them, in a
+ * column of the height phi_column gives times *stretch.  Where random insertion jams before
+ * that packing fraction (elongated bodies, a narrow cylinder) the column is stretched by 1.5
+ * and the layer inserted again, up to 8 times; *stretch keeps the factor for the later layers
+ * and for the design speed (a later layer that stretches it further lands faster than the
+ * stiffness was chosen for; the health check still watches its overlaps). */
 static int insert_layer(osp_system *s, const osp_shape *shape, const osp_pour_config *cfg,
-                        int b0, int b1, osp_rng *rng, double *bed_top, double *z_top)
+                        int b0, int b1, osp_rng *rng, double *bed_top, double *z_top,
+                        double *stretch)
 {
   double gap = s->bound_r + 2.0 * s->rmax;
   *bed_top = b0 > 0 ? bed_height(s) : 0.0;
   s->nbody = b1;
   s->nsph = s->first[b1 - 1] + s->count[b1 - 1];
   double H = osp_insert_height(s, b1 - b0, shape->volume, cfg->phi_column);
-  return osp_insert_layer(s, b0, b1, *bed_top + gap, H, rng, z_top);
+  for (int tries = 0;; tries++) {
+    int st = osp_insert_layer(s, b0, b1, *bed_top + gap, H * *stretch, rng, z_top);
+    if (st != OSP_EFAILED || tries == 8) return st;
+    osp_error_clear();
+    *stretch *= 1.5;
+  }
 }
 
 /* dt_adapt: the step before the quench, at the contact time of a bound on the approach speed
@@ -261,8 +272,8 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   int layers = rain_layers(cfg, shape, area, n);
   osp_rng rng;
   osp_rng_seed(&rng, cfg->seed);
-  double bed_top, ztop;
-  int st = insert_layer(s, shape, cfg, 0, layer_end(n, layers, 0), &rng, &bed_top, &ztop);
+  double bed_top, ztop, stretch = 1.0;
+  int st = insert_layer(s, shape, cfg, 0, layer_end(n, layers, 0), &rng, &bed_top, &ztop, &stretch);
   if (st) {
     osp_system_destroy(&s);
     return st;
@@ -271,7 +282,8 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
    * time step for its actual fall */
   double m = s->mass[0];
   double z_most = s->bound_r + 2.0 * s->rmax +
-                  osp_insert_height(s, s->nbody, shape->volume, cfg->phi_column) + s->bound_r;
+                  stretch * osp_insert_height(s, s->nbody, shape->volume, cfg->phi_column) +
+                  s->bound_r;
   double v_most = par.v_impact > 0 ? par.v_impact : sqrt(2.0 * par.g * z_most);
   double v = par.v_impact > 0 ? par.v_impact : sqrt(2.0 * par.g * ztop);
   if (!(v > 0)) v = 1.0;
@@ -375,7 +387,7 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
       s = osp_sim_release(&sim);
       layer++;
       st = insert_layer(s, shape, cfg, layer_end(n, layers, layer - 1), layer_end(n, layers, layer),
-                        &rng, &bed_top, &ztop);
+                        &rng, &bed_top, &ztop, &stretch);
       if (!st) st = osp_sim_create(&sim, s);
       if (st) {
         osp_system_destroy(&s);
@@ -420,6 +432,7 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
   res->particles = s->nbody;
   res->spheres = s->nsph;
   res->layers = layers;
+  res->column_stretch = stretch;
   res->box = box;
   res->t_fall = t_layer + t_fall;
   res->alpha = s->hertz.alpha;

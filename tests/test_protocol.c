@@ -326,6 +326,72 @@ static void test_dt_adapt_drop(void **state)
     fail_msg("phase-mean restitution / requested: fixed dt %.4f, adapted %.4f", e_fixed, e_adapt);
 }
 
+/* In a narrow cylinder (2.4 bounding diameters across) a column of trimers inserts for every
+ * seed: each sphere is tested against the wall, so none pokes out of it and none overlaps
+ * another. */
+static void test_cylinder_insertion(void **state)
+{
+  (void)state;
+  osp_shape sh = preset("trimer");
+  osp_params par;
+  osp_params_defaults(&par);
+  par.cyl_R = 0.007;
+  const int n = 60;
+  for (uint64_t seed = 1; seed <= 8; seed++) {
+    osp_system *s;
+    assert_int_equal(osp_system_create(&s, &sh, n, 2 * par.cyl_R, 2 * par.cyl_R, &par), OSP_OK);
+    double H = osp_insert_height(s, n, sh.volume, 0.25), top;
+    osp_rng rng;
+    osp_rng_seed(&rng, seed);
+    int st = osp_insert_layer(s, 0, n, 0.01, H, &rng, &top);
+    if (st) fail_msg("seed %d: %s", (int)seed, osp_error_message());
+    for (int i = 0; i < s->nsph; i++) {
+      double ex = s->x[i] - par.cyl_R, ey = s->y[i] - par.cyl_R;
+      assert_true(sqrt(ex * ex + ey * ey) + s->r[i] <= par.cyl_R * (1 + 1e-12));
+      for (int j = i + 1; j < s->nsph; j++) {
+        if (s->body[i] == s->body[j]) continue;
+        double dx = s->x[i] - s->x[j], dy = s->y[i] - s->y[j], dz = s->z[i] - s->z[j];
+        double rc = s->r[i] + s->r[j];
+        if (dx * dx + dy * dy + dz * dz < rc * rc) fail_msg("spheres %d and %d overlap", i, j);
+      }
+    }
+    osp_system_destroy(&s);
+  }
+}
+
+/* A column asked for beyond random insertion's jamming (spheres jam near 0.38) is stretched
+ * until it inserts, and the pour says by how much; the packing fraction it reached is below
+ * the jamming limit. */
+static void test_column_stretch(void **state)
+{
+  (void)state;
+  osp_shape sh = preset("sphere");
+  osp_params par;
+  osp_pour_config c;
+  defaults(&par, &c);
+  c.particles = 300;
+  c.box_d = 5.0;
+  c.phi_column = 0.45;
+  c.t_max = 1e-3;
+  c.phi_points = 1000;
+  double z[2];
+  c.on_start = record_start;
+  c.on_start_ctx = z;
+  osp_pour_result r;
+  osp_sim *keep = NULL;
+  int st = osp_pour_run(&sh, &par, &c, &r, &keep);
+  assert_true(st == OSP_OK || st == OSP_EFAILED); /* no bed after 1 ms: fine */
+  assert_non_null(keep);
+  assert_true(r.column_stretch > 1.0);
+  double got = c.phi_column / r.column_stretch;
+  if (!(got < 0.385)) fail_msg("column at phi %.3f, beyond random insertion's jamming", got);
+  osp_sim_destroy(&keep);
+  /* the default column needs no stretch */
+  c.phi_column = 0.25;
+  st = osp_pour_run(&sh, &par, &c, &r, NULL);
+  assert_true(r.column_stretch == 1.0);
+}
+
 /* bed_d: the particle count follows the shape's bounding diameter and volume. */
 static void test_bed_height(void **state)
 {
@@ -354,6 +420,8 @@ int main(void)
       cmocka_unit_test(test_bed_height),
       cmocka_unit_test(test_quench_to_rest),
       cmocka_unit_test(test_dt_adapt_drop),
+      cmocka_unit_test(test_cylinder_insertion),
+      cmocka_unit_test(test_column_stretch),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -112,6 +112,7 @@ typedef struct osp_pour_result {
   int phi_measured;     //!< 0: the bed was too thin (the packing is still handed over)
   int particles, spheres;
   int layers;           //!< insertion layers
+  double column_stretch;//!< the insertion column's height / the one phi_column gives (> 1: random insertion jammed)
   double stiffness;     //!< E scale used
   int stiffness_by;     //!< osp_stiffness_by
   double v_design;      //!< impact speed the stiffness and dt were chosen for [m/s]

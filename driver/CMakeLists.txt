@@ -1,13 +1,10 @@
-# The `ospack` program.  driver/*.c except main.c form ospack_driver (tests link it too).
-file(GLOB OSP_DRIVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
-list(REMOVE_ITEM OSP_DRIVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.c)
-add_library(ospack_driver STATIC ${OSP_DRIVER_SOURCES})
-target_include_directories(ospack_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(ospack_driver PUBLIC ospack ospack_perf)
-if(OSP_HAVE_MPI)
-  target_link_libraries(ospack_driver PUBLIC MPI::MPI_C)
-  target_compile_definitions(ospack_driver PUBLIC OSP_USE_MPI=1)
-endif()
+# The `ospack` program, in three layers, each its own library in its own folder; every
+# dependency points down (a layer never includes or links one above it):
+#   ospack (kernels/)  <-  ospack_cmaes (cmaes/)  <-  ospack_study (study/)  <-  ospack_cli (cli/)
+# and main.c, the command table, makes the program of them.
+add_subdirectory(cmaes)
+add_subdirectory(study)
+add_subdirectory(cli)
 add_executable(ospack_exe main.c)
 set_target_properties(ospack_exe PROPERTIES OUTPUT_NAME ospack RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-target_link_libraries(ospack_exe PRIVATE ospack_driver)
+target_link_libraries(ospack_exe PRIVATE ospack_cli)

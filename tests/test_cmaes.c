@@ -3,7 +3,7 @@
  * minimise() below is the whole ask-and-tell loop a caller writes; the tests drive it on the
  * benchmark functions and check the tutorial's formulas, bit-exact save/restore, determinism,
  * bounds, failed evaluations and the rejection of corrupt checkpoints. */
-#include "cmaes.h"
+#include "ospack/cmaes.h"
 #include "testfns.h"
 #include "testutil.h"
 

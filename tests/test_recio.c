@@ -1,11 +1,11 @@
-/** \file test_recio.c  Checkpoint records (driver/recio.h).
+/** \file test_recio.c  Checkpoint records (include/ospack/recio.h).
  *
  * Every double comes back bit for bit (denormals, -0, the largest finite values, infinities;
  * NaN stays NaN), and so do the extreme ints, longs and 64-bit words; the running checksum is
  * FNV-1a 64 (published test vectors) of exactly the bytes written; every truncation and every
  * one-byte change of a text fails the checksum; a reader stops at the first missing, short or
  * malformed record and names it. */
-#include "recio.h"
+#include "ospack/recio.h"
 #include "testutil.h"
 
 #include <float.h>

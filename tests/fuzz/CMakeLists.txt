@@ -14,7 +14,7 @@ foreach(t ${OSP_FUZZ_TARGETS})
     set_target_properties(${t} PROPERTIES OUTPUT_NAME ${t}_replay)
     add_test(NAME ${t} COMMAND ${t} ${corpus})
   endif()
-  target_link_libraries(${t} PRIVATE ospack_driver)
+  target_link_libraries(${t} PRIVATE ospack_cli)
   set_tests_properties(${t} PROPERTIES LABELS fuzz ENVIRONMENT "OMP_NUM_THREADS=1" SKIP_RETURN_CODE 77)
   osp_test_timeout(${t}) # tests/CMakeLists.txt
 endforeach()

@@ -1,8 +1,8 @@
 /** \file fuzz_checkpoint.c  Fuzz target: the optimizer checkpoint reader.
  *
  * The input is the content of an `ospack optimize` checkpoint file: the optimizer's records
- * (driver/optimize.c, closed by "optimizer-end <FNV-1a>") followed by the CMA-ES state
- * (driver/cmaes.c cmaes_load, closed by "end <FNV-1a>"), both read through driver/recio.c.
+ * (driver/study/optimize.c, closed by "optimizer-end <FNV-1a>") followed by the CMA-ES state
+ * (driver/cmaes/cmaes.c cmaes_load, closed by "end <FNV-1a>"), both read through driver/cmaes/recio.c.
  * osp_opt_load parses a checkpoint held in memory exactly as `ospack optimize --resume` parses
  * the file, without touching the disk.
  *
@@ -14,7 +14,7 @@
  * allocated for.  An accepted checkpoint must pass osp_opt_check, the check of a new run's
  * settings.  (tests/test_optimize.c holds the settings regressions to their exact refusals.) */
 #include "optimize.h"
-#include "recio.h"
+#include "ospack/recio.h"
 
 #include "ospack/error.h"
 

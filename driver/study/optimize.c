@@ -26,8 +26,8 @@
  * the run.  Creation and resumption broadcast rank 0's status and then the configuration. */
 #include "optimize.h"
 
-#include "cmaes.h"
-#include "recio.h"
+#include "ospack/cmaes.h"
+#include "ospack/recio.h"
 
 #include "ospack/rng.h"
 #include "ospack/config.h"

@@ -4,7 +4,7 @@
  * 0x100000001b3 mod 2^64.  The multiplier is odd, so every step is a bijection of h: a file
  * that differs from the one summed in a single byte always fails the check.  It is a guard
  * against truncation and accidents, not against a forger. */
-#include "recio.h"
+#include "ospack/recio.h"
 
 #include <inttypes.h>
 #include <stdarg.h>

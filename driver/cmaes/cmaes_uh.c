@@ -27,7 +27,7 @@
  *
  * The joint ranking breaks ties by position (first values before second values), so equal
  * values never count as a rank change. */
-#include "cmaes.h"
+#include "ospack/cmaes.h"
 
 #include <math.h>
 #include <stdlib.h>

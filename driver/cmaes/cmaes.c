@@ -53,8 +53,8 @@
  * initial mean is the preimage of xstart in [l - a_l, u + a_u], so T(m_0) = xstart.
  *
  * Uncertainty handling: see cmaes_uh.c.  Failed evaluations: see cmaes.h. */
-#include "cmaes.h"
-#include "recio.h"
+#include "ospack/cmaes.h"
+#include "ospack/recio.h"
 
 #include "ospack/rng.h"
 #include "ospack/alloc.h"

@@ -14,7 +14,7 @@
  * `--json FILE` writes the table of part 1 (a list of objects with function, n, lambda,
  * evaluations_median, successes, runs, ...), atomically. */
 #include "cli.h"
-#include "cmaes.h"
+#include "ospack/cmaes.h"
 #include "commands.h"
 #include "harness.h"
 #include "testfns.h"

@@ -86,11 +86,4 @@ int bench_bed_create(osp_sim **sim, const bench_template *t, int particles, cons
  *  cell offsets), each returned separately when the pointer is not NULL. */
 double bench_bytes_per_sphere(const osp_sim *sim, double *system, double *neigh, double *cells);
 
-/** Write the bed as LAMMPS input: PREFIX.data (atom_style sphere, one molecule per body, the
- *  sphere densities chosen so that a body's sphere masses add up to its union mass) and
- *  PREFIX.rigid (a fix rigid/small infile with the exact union mass, centre of mass, the
- *  space-frame inertia tensor A diag(I) A^T, velocity and space-frame angular momentum of every
- *  body).  Atomic writes. */
-int bench_write_lammps(const osp_system *s, const char *prefix, const char *comment);
-
 #endif

@@ -29,11 +29,24 @@ function(osp_test_timeout name)
   set_tests_properties(${name} PROPERTIES TIMEOUT ${seconds})
 endfunction()
 
+# Each unit test links the lowest layer it tests (driver/CMakeLists.txt): the kernels unless
+# listed here.  None links the command line or the microbenchmarks (ospack_perf).
+set(OSP_TEST_LAYERS
+    test_cmaes ospack_cmaes
+    test_recio ospack_cmaes
+    test_optimize ospack_study
+)
 file(GLOB OSP_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
 foreach(src ${OSP_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE ospack_cli PkgConfig::CMOCKA)
+  list(FIND OSP_TEST_LAYERS ${name} i)
+  set(layer ospack)
+  if(i GREATER -1)
+    math(EXPR i "${i} + 1")
+    list(GET OSP_TEST_LAYERS ${i} layer)
+  endif()
+  target_link_libraries(${name} PRIVATE ${layer} PkgConfig::CMOCKA)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   add_test(NAME ${name} COMMAND ${name})
   # exit 77: a test that cannot check something in this build (testutil.h, osp_skip)

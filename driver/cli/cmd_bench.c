@@ -28,6 +28,7 @@
 #include "ospack/contact.h"
 #include "ospack/error.h"
 #include "ospack/fileio.h"
+#include "ospack/lammps_data.h"
 #include "ospack/timer.h"
 
 #include <math.h>
@@ -179,7 +180,7 @@ static int suite_run(const bench_opts *o, const bench_template *t, bench_table *
     char comment[160];
     snprintf(comment, sizeof comment, "ospack bench bed, %d %s particles, seed %llu, %d x %d tiles",
              s->nbody, t->shape.name, (unsigned long long)t->seed, bi.nx, bi.ny);
-    st = bench_write_lammps(s, o->lammps, comment);
+    st = osp_lammps_data_write(s, o->lammps, comment);
     if (!st) printf("lammps: %s.data %s.rigid\n", o->lammps, o->lammps);
   }
   double sec[BENCH_REPEATS_CAP];

@@ -5,11 +5,10 @@
 #include "pour_arg.h"
 #include "shape_arg.h"
 
-#include "bench_bed.h"
-
 #include "ospack/config.h"
 #include "ospack/error.h"
 #include "ospack/fileio.h"
+#include "ospack/lammps_data.h"
 #include "ospack/pour.h"
 
 #include <math.h>
@@ -30,7 +29,7 @@ static void progress_line(void *ctx, double t, double ke, double h, double sps)
   fflush(stderr);
 }
 
-/* --write-initial: the inserted column, before the first step, as LAMMPS input (bench_bed.h) */
+/* --write-initial: the inserted column, before the first step, as LAMMPS input (lammps_data.h) */
 typedef struct initial_ctx {
   const char *prefix; //!< PREFIX.data, PREFIX.rigid
   const char *shape;  //!< shape name for the comment line
@@ -44,7 +43,7 @@ static int write_initial(void *ctx, const osp_system *s)
   snprintf(comment, sizeof comment,
            "ospack pour initial column: %d x %s, seed %llu, dt %.9e s, at rest", s->nbody,
            c->shape, (unsigned long long)c->seed, s->dt);
-  return bench_write_lammps(s, c->prefix, comment);
+  return osp_lammps_data_write(s, c->prefix, comment);
 }
 
 static json_t *result_json(const osp_pour_result *r, unsigned long long seed)

@@ -52,6 +52,8 @@ if(OSP_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+include(GNUInstallDirs)
+
 # ---- dependencies (all from Debian: see README.md) ----
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
@@ -83,6 +85,40 @@ configure_file(include/ospack/config.h.in ${CMAKE_BINARY_DIR}/include/ospack/con
 add_subdirectory(kernels)
 add_subdirectory(driver)
 add_subdirectory(perf)
+
+# ---- install: the public headers, libospack and libospack_cmaes, ospack.pc and a CMake package
+# (find_package(ospack) gives ospack::ospack, the kernels, and ospack::cmaes; tests/cli_install.sh
+# builds tests/external against an installed copy) ----
+include(CMakePackageConfigHelpers)
+install(DIRECTORY include/ospack DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
+install(FILES ${CMAKE_BINARY_DIR}/include/ospack/config.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ospack)
+install(TARGETS ospack ospack_cmaes EXPORT ospackTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+set(OSP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ospack)
+install(EXPORT ospackTargets NAMESPACE ospack:: DESTINATION ${OSP_CMAKE_DIR})
+configure_package_config_file(kernels/ospackConfig.cmake.in ${CMAKE_BINARY_DIR}/ospackConfig.cmake
+                              INSTALL_DESTINATION ${OSP_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/ospackConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/ospackConfig.cmake ${CMAKE_BINARY_DIR}/ospackConfigVersion.cmake
+        DESTINATION ${OSP_CMAKE_DIR})
+# ospack.pc: relocatable (prefix from its own place), so `cmake --install --prefix P` works;
+# the libraries are static archives, so their dependencies are in Requires.private and
+# Libs.private (`pkg-config --static --libs ospack`)
+set(OSP_PC_LIBDIR ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+file(RELATIVE_PATH OSP_PC_TO_PREFIX /${OSP_PC_LIBDIR} /)
+string(REGEX REPLACE "/$" "" OSP_PC_TO_PREFIX "${OSP_PC_TO_PREFIX}")
+set(OSP_PC_OPENMP "")
+if(OSP_OPENMP)
+  set(OSP_PC_OPENMP "${OpenMP_C_FLAGS}")
+endif()
+# a sanitizer build installs instrumented libraries: a program links the sanitizers' runtime
+set(OSP_PC_SANITIZE "")
+if(OSP_SANITIZE OR OSP_FUZZ)
+  set(OSP_PC_SANITIZE "-fsanitize=address,undefined")
+  target_link_options(ospack INTERFACE $<INSTALL_INTERFACE:-fsanitize=address,undefined>)
+endif()
+string(JOIN " " OSP_PC_LIBS_PRIVATE ${OSP_PC_SANITIZE} ${OSP_PC_OPENMP} -lm)
+configure_file(kernels/ospack.pc.in ${CMAKE_BINARY_DIR}/ospack.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/ospack.pc DESTINATION ${OSP_PC_LIBDIR})
 
 enable_testing()
 add_subdirectory(tests)

@@ -63,7 +63,9 @@
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_matrix.h>
 #include <gsl/gsl_vector.h>
+#include <float.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -914,13 +916,213 @@ void cmaes_generation_f(const cmaes_t *es, double *best, double *median, double 
 }
 
 /* ------------------------------------------------------------------------------------ */
-/* checkpoint: text records "key count v1 v2 ...", doubles as %a, FNV-1a checksum (recio.h) */
+/* checkpoint: text records "key count v1 v2 ...", doubles as %a, FNV-1a checksum (recio.h)
+ *
+ * One table lists every record in file order: its key, where the value lives (a cmaes_params
+ * member, a member of the state, or an array the state points to), its type, how many values
+ * (from n, lambda and the points of the last ask), and what a loaded value must satisfy.
+ * cmaes_save and cmaes_load both walk it, so a field is declared once.  The bounds are the
+ * arrays es->lb, es->ub (the loader reads them into a holder before cmaes_init needs them);
+ * the two history rings, oldest first, close the file outside the table. */
+
+enum ck_group {
+  CK_PARAM, //!< a member of cmaes_params (read before cmaes_init)
+  CK_BOUND, //!< an array of n doubles the state points to, read before cmaes_init
+  CK_STATE, //!< a member of the state
+  CK_ARRAY  //!< an array the state points to
+};
+enum ck_type {
+  CK_INT,  //!< int, written as a decimal long
+  CK_LONG, //!< long
+  CK_DBL,  //!< double (%a)
+  CK_X64,  //!< uint64_t words, 16 hex digits
+  CK_DARR, //!< double * (CK_BOUND, CK_ARRAY)
+  CK_IARR  //!< int * (CK_ARRAY)
+};
+enum ck_count { CK_1, CK_4, CK_N, CK_NN, CK_LAM, CK_LAMN, CK_NEV, CK_NEVN };
+enum ck_check {
+  CK_ANY = 0,    //!< no check
+  CK_RANGE = 1,  //!< lo <= v <= hi (NaN fails); scalars of CK_STATE
+  CK_FINITE = 2, //!< finite (with CK_RANGE: both); CK_STATE scalars and CK_ARRAY doubles
+  CK_EVOWN = 4   //!< int array in [0, 2 lambda - 1] (else CK_RANGE's [lo, hi] for int arrays)
+};
+
+typedef struct ck_field {
+  const char *key;     //!< record key
+  unsigned char group; //!< ck_group
+  unsigned char type;  //!< ck_type
+  unsigned char count; //!< ck_count
+  unsigned char check; //!< ck_check bits
+  size_t off;          //!< offset in cmaes_params (CK_PARAM) or struct cmaes_t
+  double lo, hi;       //!< CK_RANGE bounds, inclusive
+} ck_field;
+
+#define CKP(key, type) {#key, CK_PARAM, type, CK_1, CK_ANY, offsetof(cmaes_params, key), 0, 0}
+#define CKS(key, type, check, lo, hi) {#key, CK_STATE, type, CK_1, check, offsetof(struct cmaes_t, key), lo, hi}
+#define CKA(key, type, count, check) {#key, CK_ARRAY, type, count, check, offsetof(struct cmaes_t, key), 0, 0}
+
+static const ck_field ck_fields[] = {
+    /* parameters: checked by check_params and cmaes_init */
+    CKP(n, CK_INT), CKP(lambda, CK_INT), CKP(mu, CK_INT), CKP(sigma0, CK_DBL), CKP(seed, CK_X64),
+    CKP(maxfevals, CK_LONG), CKP(maxiter, CK_LONG), CKP(ftarget, CK_DBL), CKP(tolfun, CK_DBL),
+    CKP(tolx, CK_DBL), CKP(tolupsigma, CK_DBL), CKP(tolconditioncov, CK_DBL), CKP(noeffect, CK_INT),
+    CKP(stagnation, CK_INT), CKP(tolflatfitness, CK_INT), CKP(maxresample, CK_INT),
+    CKP(maxfailgens, CK_INT), CKP(uh, CK_INT), CKP(uh_reevals, CK_DBL), CKP(uh_epsilon, CK_DBL),
+    CKP(uh_theta, CK_DBL), CKP(uh_cs, CK_DBL), CKP(uh_alpha_sigma, CK_DBL),
+    CKP(uh_alpha_evals, CK_DBL), CKP(uh_maxevals, CK_INT), CKP(uh_mean, CK_INT),
+    {"lower", CK_BOUND, CK_DARR, CK_N, CK_ANY, offsetof(struct cmaes_t, lb), 0, 0},
+    {"upper", CK_BOUND, CK_DARR, CK_N, CK_ANY, offsetof(struct cmaes_t, ub), 0, 0},
+    /* dynamic state: the ranges here, the relations between fields in state_consistent() */
+    CKS(sigma, CK_DBL, CK_RANGE | CK_FINITE, DBL_TRUE_MIN, INFINITY),
+    CKS(gen, CK_LONG, CK_RANGE, 0, INFINITY),
+    CKS(fevals, CK_LONG, CK_RANGE, 0, INFINITY),
+    CKS(nfail, CK_LONG, CK_RANGE, 0, INFINITY),
+    CKS(eigen_gen, CK_LONG, CK_RANGE, 0, INFINITY),
+    CKS(phase, CK_INT, CK_RANGE, PHASE_IDLE, PHASE_ASKED),
+    CKS(round, CK_INT, CK_RANGE, 0, INFINITY),
+    CKS(nre, CK_INT, CK_RANGE, 0, INFINITY),
+    CKS(kev, CK_INT, CK_RANGE, 1, INFINITY),
+    CKS(stop, CK_INT, CK_RANGE, 0, STOP_COUNT - 1),
+    CKS(flatgens, CK_INT, CK_RANGE, 0, INFINITY),
+    CKS(failgens, CK_INT, CK_RANGE, 0, INFINITY),
+    CKS(nev, CK_INT, CK_RANGE, 0, INFINITY),
+    CKS(nhist, CK_LONG, CK_RANGE, 0, INFINITY),
+    CKS(nevals, CK_DBL, CK_RANGE, 1, INFINITY),
+    CKS(sbar, CK_DBL, CK_FINITE, 0, 0),
+    CKS(fbest, CK_DBL, CK_RANGE, -INFINITY, INFINITY),
+    CKS(gbest, CK_DBL, CK_ANY, 0, 0),
+    CKS(gmed, CK_DBL, CK_ANY, 0, 0),
+    CKS(gworst, CK_DBL, CK_ANY, 0, 0),
+    {"rng", CK_STATE, CK_X64, CK_4, CK_ANY, offsetof(struct cmaes_t, rng.s), 0, 0},
+    {"rng_spare", CK_STATE, CK_DBL, CK_1, CK_FINITE, offsetof(struct cmaes_t, rng.spare), 0, 0},
+    {"rng_has_spare", CK_STATE, CK_INT, CK_1, CK_RANGE, offsetof(struct cmaes_t, rng.has_spare), 0, 1},
+    /* distribution and population */
+    CKA(m, CK_DARR, CK_N, CK_FINITE), CKA(pc, CK_DARR, CK_N, CK_FINITE),
+    CKA(ps, CK_DARR, CK_N, CK_FINITE), CKA(C, CK_DARR, CK_NN, CK_FINITE),
+    CKA(B, CK_DARR, CK_NN, CK_FINITE), CKA(D, CK_DARR, CK_N, CK_FINITE),
+    CKA(xbest, CK_DARR, CK_N, CK_ANY),
+    {"slot", CK_ARRAY, CK_IARR, CK_LAM, CK_RANGE, offsetof(struct cmaes_t, slot), SLOT_EMPTY, SLOT_FAILED},
+    CKA(arz, CK_DARR, CK_LAMN, CK_FINITE), CKA(ary, CK_DARR, CK_LAMN, CK_FINITE),
+    CKA(arxe, CK_DARR, CK_LAMN, CK_FINITE), CKA(arxr, CK_DARR, CK_LAMN, CK_FINITE),
+    CKA(fit, CK_DARR, CK_LAM, CK_ANY), CKA(fitre, CK_DARR, CK_LAM, CK_ANY),
+    CKA(evown, CK_IARR, CK_NEV, CK_EVOWN), CKA(evx, CK_DARR, CK_NEVN, CK_FINITE),
+};
+static const int ck_nfields = (int)(sizeof ck_fields / sizeof ck_fields[0]);
+
+#undef CKP
+#undef CKS
+#undef CKA
+
+/* values in a field of n dimensions, lambda candidates and nev points of the last ask */
+static long ck_count(const ck_field *f, long n, long lam, long nev)
+{
+  switch (f->count) {
+  case CK_4: return 4;
+  case CK_N: return n;
+  case CK_NN: return n * n;
+  case CK_LAM: return lam;
+  case CK_LAMN: return lam * n;
+  case CK_NEV: return nev;
+  case CK_NEVN: return nev * n;
+  default: return 1;
+  }
+}
+
+/* where a field's value lives: in *p (CK_PARAM), in *es, or where *es points */
+static void *ck_where(const ck_field *f, cmaes_params *p, cmaes_t *es)
+{
+  if (f->group == CK_PARAM) return (char *)p + f->off;
+  void *at = (char *)es + f->off;
+  if (f->type == CK_DARR) return *(double **)at;
+  if (f->type == CK_IARR) return *(int **)at;
+  return at;
+}
+
+static void ck_put(osp_rec_writer *w, const ck_field *f, const void *v, long cnt)
+{
+  switch (f->type) {
+  case CK_INT: osp_rec_put_1l(w, f->key, *(const int *)v); break;
+  case CK_LONG: osp_rec_put_1l(w, f->key, *(const long *)v); break;
+  case CK_DBL: osp_rec_put_1d(w, f->key, *(const double *)v); break;
+  case CK_X64: osp_rec_put_x64(w, f->key, v, cnt); break;
+  case CK_DARR: osp_rec_put_d(w, f->key, v, cnt); break;
+  case CK_IARR: osp_rec_put_i(w, f->key, v, cnt); break;
+  }
+}
+
+static void ck_get(osp_rec_reader *r, const ck_field *f, void *v, long cnt, long lam)
+{
+  switch (f->type) {
+  case CK_INT: *(int *)v = (int)osp_rec_get_1l(r, f->key); break;
+  case CK_LONG: *(long *)v = osp_rec_get_1l(r, f->key); break;
+  case CK_DBL: *(double *)v = osp_rec_get_1d(r, f->key); break;
+  case CK_X64:
+    if (osp_rec_get(r, f->key, cnt) >= 0)
+      for (long i = 0; i < cnt; i++) ((uint64_t *)v)[i] = osp_rec_next_x64(r);
+    break;
+  case CK_DARR: osp_rec_get_d(r, f->key, v, cnt); break;
+  case CK_IARR:
+    if (f->check & CK_EVOWN) osp_rec_get_i(r, f->key, v, cnt, 0, (int)(2 * lam - 1));
+    else osp_rec_get_i(r, f->key, v, cnt, (int)f->lo, (int)f->hi);
+    break;
+  }
+}
+
+/* Read the fields of `group` (p for CK_PARAM, es otherwise), sizes n, lam. */
+static void ck_read_group(osp_rec_reader *r, int group, cmaes_params *p, cmaes_t *es, long n, long lam)
+{
+  for (int k = 0; k < ck_nfields; k++) {
+    const ck_field *f = &ck_fields[k];
+    if (f->group != group) continue;
+    ck_get(r, f, ck_where(f, p, es), ck_count(f, n, lam, es ? es->nev : 0), lam);
+  }
+}
+
+static int all_finite(const double *v, long cnt)
+{
+  for (long i = 0; i < cnt; i++)
+    if (!isfinite(v[i])) return 0;
+  return 1;
+}
+
+/* A CK_STATE scalar's checks (ck_check) hold for its loaded value. */
+static int ck_value_ok(const ck_field *f, cmaes_t *es)
+{
+  const void *v = ck_where(f, NULL, es);
+  double x = f->type == CK_INT ? *(const int *)v : f->type == CK_LONG ? (double)*(const long *)v
+           : f->type == CK_DBL ? *(const double *)v : 0.0;
+  if ((f->check & CK_RANGE) && !(x >= f->lo && x <= f->hi)) return 0;
+  if ((f->check & CK_FINITE) && !isfinite(x)) return 0;
+  return 1;
+}
+
+/* The loaded state's counters: every field in its range, and the relations between them. */
+static int state_consistent(cmaes_t *es, const cmaes_params *p)
+{
+  for (int k = 0; k < ck_nfields; k++)
+    if (ck_fields[k].group == CK_STATE && !ck_value_ok(&ck_fields[k], es)) return 0;
+  return es->nfail <= es->fevals && es->eigen_gen <= es->gen && es->round <= p->maxresample &&
+         es->nre <= p->lambda && es->kev <= (p->uh ? p->uh_maxevals : 1) && es->nev <= es->evcap &&
+         es->nhist <= es->gen && es->nevals <= p->uh_maxevals &&
+         (es->rng.s[0] | es->rng.s[1] | es->rng.s[2] | es->rng.s[3]) != 0;
+}
+
+/* Every CK_FINITE array of the loaded state holds finite numbers only. */
+static int arrays_finite(cmaes_t *es, long n, long lam)
+{
+  for (int k = 0; k < ck_nfields; k++) {
+    const ck_field *f = &ck_fields[k];
+    if (f->group == CK_ARRAY && f->type == CK_DARR && (f->check & CK_FINITE) &&
+        !all_finite(ck_where(f, NULL, es), ck_count(f, n, lam, es->nev)))
+      return 0;
+  }
+  return 1;
+}
 
 int cmaes_save(const cmaes_t *es, FILE *out)
 {
   if (!es || !out) return OSP_ERROR(OSP_EINVAL, "cmaes_save: NULL argument");
-  const cmaes_params *p = &es->p;
-  long n = p->n, lam = p->lambda;
+  long n = es->p.n, lam = es->p.lambda;
   /* the history ring oldest first, gathered before anything is written */
   long nh = es->nhist < HIST_CAP ? es->nhist : HIST_CAP;
   double *hb = malloc((size_t)(nh ? nh : 1) * 2 * sizeof *hb);
@@ -932,74 +1134,12 @@ int cmaes_save(const cmaes_t *es, FILE *out)
   osp_rec_writer wr, *w = &wr;
   osp_rec_writer_init(w, out);
   osp_rec_put_header(w, CKPT_MAGIC, CKPT_VERSION);
-  osp_rec_put_1l(w, "n", n);
-  osp_rec_put_1l(w, "lambda", lam);
-  osp_rec_put_1l(w, "mu", p->mu);
-  osp_rec_put_1d(w, "sigma0", p->sigma0);
-  osp_rec_put_x64(w, "seed", &p->seed, 1);
-  osp_rec_put_1l(w, "maxfevals", p->maxfevals);
-  osp_rec_put_1l(w, "maxiter", p->maxiter);
-  osp_rec_put_1d(w, "ftarget", p->ftarget);
-  osp_rec_put_1d(w, "tolfun", p->tolfun);
-  osp_rec_put_1d(w, "tolx", p->tolx);
-  osp_rec_put_1d(w, "tolupsigma", p->tolupsigma);
-  osp_rec_put_1d(w, "tolconditioncov", p->tolconditioncov);
-  osp_rec_put_1l(w, "noeffect", p->noeffect);
-  osp_rec_put_1l(w, "stagnation", p->stagnation);
-  osp_rec_put_1l(w, "tolflatfitness", p->tolflatfitness);
-  osp_rec_put_1l(w, "maxresample", p->maxresample);
-  osp_rec_put_1l(w, "maxfailgens", p->maxfailgens);
-  osp_rec_put_1l(w, "uh", p->uh);
-  osp_rec_put_1d(w, "uh_reevals", p->uh_reevals);
-  osp_rec_put_1d(w, "uh_epsilon", p->uh_epsilon);
-  osp_rec_put_1d(w, "uh_theta", p->uh_theta);
-  osp_rec_put_1d(w, "uh_cs", p->uh_cs);
-  osp_rec_put_1d(w, "uh_alpha_sigma", p->uh_alpha_sigma);
-  osp_rec_put_1d(w, "uh_alpha_evals", p->uh_alpha_evals);
-  osp_rec_put_1l(w, "uh_maxevals", p->uh_maxevals);
-  osp_rec_put_1l(w, "uh_mean", p->uh_mean);
-  osp_rec_put_d(w, "lower", es->lb, n);
-  osp_rec_put_d(w, "upper", es->ub, n);
-  /* dynamic state */
-  osp_rec_put_1d(w, "sigma", es->sigma);
-  osp_rec_put_1l(w, "gen", es->gen);
-  osp_rec_put_1l(w, "fevals", es->fevals);
-  osp_rec_put_1l(w, "nfail", es->nfail);
-  osp_rec_put_1l(w, "eigen_gen", es->eigen_gen);
-  osp_rec_put_1l(w, "phase", es->phase);
-  osp_rec_put_1l(w, "round", es->round);
-  osp_rec_put_1l(w, "nre", es->nre);
-  osp_rec_put_1l(w, "kev", es->kev);
-  osp_rec_put_1l(w, "stop", es->stop);
-  osp_rec_put_1l(w, "flatgens", es->flatgens);
-  osp_rec_put_1l(w, "failgens", es->failgens);
-  osp_rec_put_1l(w, "nev", es->nev);
-  osp_rec_put_1l(w, "nhist", es->nhist);
-  osp_rec_put_1d(w, "nevals", es->nevals);
-  osp_rec_put_1d(w, "sbar", es->sbar);
-  osp_rec_put_1d(w, "fbest", es->fbest);
-  osp_rec_put_1d(w, "gbest", es->gbest);
-  osp_rec_put_1d(w, "gmed", es->gmed);
-  osp_rec_put_1d(w, "gworst", es->gworst);
-  osp_rec_put_x64(w, "rng", es->rng.s, 4);
-  osp_rec_put_1d(w, "rng_spare", es->rng.spare);
-  osp_rec_put_1l(w, "rng_has_spare", es->rng.has_spare);
-  osp_rec_put_d(w, "m", es->m, n);
-  osp_rec_put_d(w, "pc", es->pc, n);
-  osp_rec_put_d(w, "ps", es->ps, n);
-  osp_rec_put_d(w, "C", es->C, n * n);
-  osp_rec_put_d(w, "B", es->B, n * n);
-  osp_rec_put_d(w, "D", es->D, n);
-  osp_rec_put_d(w, "xbest", es->xbest, n);
-  osp_rec_put_i(w, "slot", es->slot, lam);
-  osp_rec_put_d(w, "arz", es->arz, lam * n);
-  osp_rec_put_d(w, "ary", es->ary, lam * n);
-  osp_rec_put_d(w, "arxe", es->arxe, lam * n);
-  osp_rec_put_d(w, "arxr", es->arxr, lam * n);
-  osp_rec_put_d(w, "fit", es->fit, lam);
-  osp_rec_put_d(w, "fitre", es->fitre, lam);
-  osp_rec_put_i(w, "evown", es->evown, es->nev);
-  osp_rec_put_d(w, "evx", es->evx, (long)es->nev * n);
+  /* the table only reads through these pointers */
+  cmaes_t *st = (cmaes_t *)es;
+  for (int k = 0; k < ck_nfields; k++) {
+    const ck_field *f = &ck_fields[k];
+    ck_put(w, f, ck_where(f, &st->p, st), ck_count(f, n, lam, es->nev));
+  }
   osp_rec_put_d(w, "hbest", hb, nh);
   osp_rec_put_d(w, "hmed", hb + nh, nh);
   free(hb);
@@ -1007,32 +1147,18 @@ int cmaes_save(const cmaes_t *es, FILE *out)
   return OSP_OK;
 }
 
-static int all_finite(const double *v, long cnt)
+/* The whole of `in` in a NUL-terminated buffer (*buf, *len); a message on failure. */
+static int read_all(FILE *in, char **buf_out, size_t *len_out)
 {
-  for (long i = 0; i < cnt; i++)
-    if (!isfinite(v[i])) return 0;
-  return 1;
-}
-
-#define LOADFAIL(...)                                                                          \
-  do {                                                                                         \
-    cmaes_free(&es);                                                                           \
-    free(buf);                                                                                 \
-    return OSP_ERROR(OSP_EFORMAT, __VA_ARGS__);                                                \
-  } while (0)
-
-int cmaes_load(FILE *in, cmaes_t **out)
-{
-  if (!out) return OSP_ERROR(OSP_EINVAL, "cmaes_load: no output pointer");
-  *out = NULL;
-  if (!in) return OSP_ERROR(OSP_EINVAL, "cmaes_load: no input");
-  cmaes_t *es = NULL;
   size_t cap = 1 << 16, len = 0;
   char *buf = malloc(cap + 1);
   if (!buf) return OSP_ERROR(OSP_ENOMEM, "cmaes_load: out of memory");
   for (;;) {
     if (len == cap) {
-      if (cap >= CKPT_MAX_BYTES) LOADFAIL("cmaes checkpoint: larger than %zu bytes", CKPT_MAX_BYTES);
+      if (cap >= CKPT_MAX_BYTES) {
+        free(buf);
+        return OSP_ERROR(OSP_EFORMAT, "cmaes checkpoint: larger than %zu bytes", CKPT_MAX_BYTES);
+      }
       char *nb = realloc(buf, 2 * cap + 1);
       if (!nb) {
         free(buf);
@@ -1050,6 +1176,27 @@ int cmaes_load(FILE *in, cmaes_t **out)
     return OSP_ERROR(OSP_EIO, "cmaes checkpoint: read error");
   }
   buf[len] = '\0';
+  *buf_out = buf;
+  *len_out = len;
+  return OSP_OK;
+}
+
+#define LOADFAIL(...)                                                                          \
+  do {                                                                                         \
+    cmaes_free(&es);                                                                           \
+    free(buf);                                                                                 \
+    return OSP_ERROR(OSP_EFORMAT, __VA_ARGS__);                                                \
+  } while (0)
+
+int cmaes_load(FILE *in, cmaes_t **out)
+{
+  if (!out) return OSP_ERROR(OSP_EINVAL, "cmaes_load: no output pointer");
+  *out = NULL;
+  if (!in) return OSP_ERROR(OSP_EINVAL, "cmaes_load: no input");
+  cmaes_t *es = NULL;
+  char *buf = NULL;
+  size_t len = 0;
+  OSP_TRY(read_all(in, &buf, &len));
   if (memchr(buf, '\0', len)) LOADFAIL("cmaes checkpoint: binary data (not a checkpoint)");
   /* trailer "end <16 hex>\n" and checksum */
   const char *tr = NULL;
@@ -1070,32 +1217,7 @@ int cmaes_load(FILE *in, cmaes_t **out)
     LOADFAIL("cmaes checkpoint: unsupported version");
   cmaes_params p;
   cmaes_params_default(&p, 1);
-  p.n = (int)osp_rec_get_1l(r, "n");
-  p.lambda = (int)osp_rec_get_1l(r, "lambda");
-  p.mu = (int)osp_rec_get_1l(r, "mu");
-  p.sigma0 = osp_rec_get_1d(r, "sigma0");
-  if (osp_rec_get(r, "seed", 1) >= 0) p.seed = osp_rec_next_x64(r);
-  p.maxfevals = osp_rec_get_1l(r, "maxfevals");
-  p.maxiter = osp_rec_get_1l(r, "maxiter");
-  p.ftarget = osp_rec_get_1d(r, "ftarget");
-  p.tolfun = osp_rec_get_1d(r, "tolfun");
-  p.tolx = osp_rec_get_1d(r, "tolx");
-  p.tolupsigma = osp_rec_get_1d(r, "tolupsigma");
-  p.tolconditioncov = osp_rec_get_1d(r, "tolconditioncov");
-  p.noeffect = (int)osp_rec_get_1l(r, "noeffect");
-  p.stagnation = (int)osp_rec_get_1l(r, "stagnation");
-  p.tolflatfitness = (int)osp_rec_get_1l(r, "tolflatfitness");
-  p.maxresample = (int)osp_rec_get_1l(r, "maxresample");
-  p.maxfailgens = (int)osp_rec_get_1l(r, "maxfailgens");
-  p.uh = (int)osp_rec_get_1l(r, "uh");
-  p.uh_reevals = osp_rec_get_1d(r, "uh_reevals");
-  p.uh_epsilon = osp_rec_get_1d(r, "uh_epsilon");
-  p.uh_theta = osp_rec_get_1d(r, "uh_theta");
-  p.uh_cs = osp_rec_get_1d(r, "uh_cs");
-  p.uh_alpha_sigma = osp_rec_get_1d(r, "uh_alpha_sigma");
-  p.uh_alpha_evals = osp_rec_get_1d(r, "uh_alpha_evals");
-  p.uh_maxevals = (int)osp_rec_get_1l(r, "uh_maxevals");
-  p.uh_mean = (int)osp_rec_get_1l(r, "uh_mean");
+  ck_read_group(r, CK_PARAM, &p, NULL, 0, 0);
   if (r->bad) LOADFAIL("cmaes checkpoint: bad or missing record '%s'", r->key);
   if (p.n < 1 || p.n > 10000 || p.lambda < 2 || p.lambda > (1 << 20) || p.mu < 1 || p.mu > p.lambda ||
       (double)p.n * p.n > 1e8 || (double)p.lambda * p.n > 1e8 ||
@@ -1107,83 +1229,35 @@ int cmaes_load(FILE *in, cmaes_t **out)
     LOADFAIL("cmaes checkpoint: sizes n = %d, lambda = %d do not fit in the file (truncated or corrupt)",
              p.n, p.lambda);
   long n = p.n, lam = p.lambda;
-  double *lo = malloc((size_t)n * sizeof *lo), *hi = malloc((size_t)n * sizeof *hi);
-  if (!lo || !hi) {
-    free(lo);
-    free(hi);
+  /* the bounds, into a holder that stands in for the state cmaes_init will make of them */
+  struct cmaes_t hold = {.lb = malloc((size_t)n * sizeof(double)), .ub = malloc((size_t)n * sizeof(double))};
+  if (!hold.lb || !hold.ub) {
+    free(hold.lb);
+    free(hold.ub);
     free(buf);
     return OSP_ERROR(OSP_ENOMEM, "cmaes_load: out of memory");
   }
-  osp_rec_get_d(r, "lower", lo, n);
-  osp_rec_get_d(r, "upper", hi, n);
+  ck_read_group(r, CK_BOUND, NULL, &hold, n, lam);
   if (r->bad) {
-    free(lo);
-    free(hi);
+    free(hold.lb);
+    free(hold.ub);
     LOADFAIL("cmaes checkpoint: bad or missing record '%s'", r->key);
   }
-  p.lower = lo;
-  p.upper = hi;
+  p.lower = hold.lb;
+  p.upper = hold.ub;
   int st = check_params(&p);
   if (st == OSP_OK) st = cmaes_init(&es, &p);
-  free(lo);
-  free(hi);
+  free(hold.lb);
+  free(hold.ub);
   if (st != OSP_OK) {
     char msg[512];
     snprintf(msg, sizeof msg, "%s", osp_error_message());
     LOADFAIL("cmaes checkpoint: parameters rejected: %s", msg);
   }
-  /* dynamic state */
-  es->sigma = osp_rec_get_1d(r, "sigma");
-  es->gen = osp_rec_get_1l(r, "gen");
-  es->fevals = osp_rec_get_1l(r, "fevals");
-  es->nfail = osp_rec_get_1l(r, "nfail");
-  es->eigen_gen = osp_rec_get_1l(r, "eigen_gen");
-  es->phase = (int)osp_rec_get_1l(r, "phase");
-  es->round = (int)osp_rec_get_1l(r, "round");
-  es->nre = (int)osp_rec_get_1l(r, "nre");
-  es->kev = (int)osp_rec_get_1l(r, "kev");
-  es->stop = (int)osp_rec_get_1l(r, "stop");
-  es->flatgens = (int)osp_rec_get_1l(r, "flatgens");
-  es->failgens = (int)osp_rec_get_1l(r, "failgens");
-  es->nev = (int)osp_rec_get_1l(r, "nev");
-  es->nhist = osp_rec_get_1l(r, "nhist");
-  es->nevals = osp_rec_get_1d(r, "nevals");
-  es->sbar = osp_rec_get_1d(r, "sbar");
-  es->fbest = osp_rec_get_1d(r, "fbest");
-  es->gbest = osp_rec_get_1d(r, "gbest");
-  es->gmed = osp_rec_get_1d(r, "gmed");
-  es->gworst = osp_rec_get_1d(r, "gworst");
-  if (osp_rec_get(r, "rng", 4) >= 0)
-    for (int i = 0; i < 4; i++) es->rng.s[i] = osp_rec_next_x64(r);
-  es->rng.spare = osp_rec_get_1d(r, "rng_spare");
-  es->rng.has_spare = (int)osp_rec_get_1l(r, "rng_has_spare");
+  ck_read_group(r, CK_STATE, NULL, es, n, lam);
   if (r->bad) LOADFAIL("cmaes checkpoint: bad or missing record '%s'", r->key);
-  if (!(es->gen >= 0 && es->fevals >= 0 && es->nfail >= 0 && es->nfail <= es->fevals &&
-        es->eigen_gen >= 0 && es->eigen_gen <= es->gen && (es->phase == PHASE_IDLE || es->phase == PHASE_ASKED) &&
-        es->round >= 0 && es->round <= p.maxresample && es->nre >= 0 && es->nre <= lam && es->kev >= 1 &&
-        es->kev <= (p.uh ? p.uh_maxevals : 1) && es->stop >= 0 && es->stop < STOP_COUNT &&
-        es->flatgens >= 0 && es->failgens >= 0 && es->nev >= 0 && es->nev <= es->evcap &&
-        es->nhist >= 0 && es->nhist <= es->gen && es->nevals >= 1 && es->nevals <= p.uh_maxevals &&
-        isfinite(es->sbar) && !isnan(es->fbest) && (es->rng.has_spare == 0 || es->rng.has_spare == 1) &&
-        isfinite(es->rng.spare) && (es->rng.s[0] | es->rng.s[1] | es->rng.s[2] | es->rng.s[3]) != 0 &&
-        isfinite(es->sigma) && es->sigma > 0))
-    LOADFAIL("cmaes checkpoint: inconsistent counters or step size");
-  osp_rec_get_d(r, "m", es->m, n);
-  osp_rec_get_d(r, "pc", es->pc, n);
-  osp_rec_get_d(r, "ps", es->ps, n);
-  osp_rec_get_d(r, "C", es->C, n * n);
-  osp_rec_get_d(r, "B", es->B, n * n);
-  osp_rec_get_d(r, "D", es->D, n);
-  osp_rec_get_d(r, "xbest", es->xbest, n);
-  osp_rec_get_i(r, "slot", es->slot, lam, SLOT_EMPTY, SLOT_FAILED);
-  osp_rec_get_d(r, "arz", es->arz, lam * n);
-  osp_rec_get_d(r, "ary", es->ary, lam * n);
-  osp_rec_get_d(r, "arxe", es->arxe, lam * n);
-  osp_rec_get_d(r, "arxr", es->arxr, lam * n);
-  osp_rec_get_d(r, "fit", es->fit, lam);
-  osp_rec_get_d(r, "fitre", es->fitre, lam);
-  osp_rec_get_i(r, "evown", es->evown, es->nev, 0, (int)(2 * lam - 1));
-  osp_rec_get_d(r, "evx", es->evx, (long)es->nev * n);
+  if (!state_consistent(es, &p)) LOADFAIL("cmaes checkpoint: inconsistent counters or step size");
+  ck_read_group(r, CK_ARRAY, NULL, es, n, lam);
   long nh = es->nhist < HIST_CAP ? es->nhist : HIST_CAP;
   double *hb = malloc((size_t)(nh ? nh : 1) * 2 * sizeof *hb);
   if (!hb) LOADFAIL("cmaes_load: out of memory");
@@ -1196,12 +1270,7 @@ int cmaes_load(FILE *in, cmaes_t **out)
   free(hb);
   if (r->bad) LOADFAIL("cmaes checkpoint: bad or missing record '%s'", r->key);
   if (!osp_rec_at_end(r)) LOADFAIL("cmaes checkpoint: unexpected data after the last record");
-  if (!all_finite(es->m, n) || !all_finite(es->pc, n) || !all_finite(es->ps, n) ||
-      !all_finite(es->C, n * n) || !all_finite(es->B, n * n) || !all_finite(es->D, n) ||
-      !all_finite(es->arz, lam * n) || !all_finite(es->ary, lam * n) ||
-      !all_finite(es->arxe, lam * n) || !all_finite(es->arxr, lam * n) ||
-      !all_finite(es->evx, (long)es->nev * n))
-    LOADFAIL("cmaes checkpoint: non-finite distribution or population");
+  if (!arrays_finite(es, n, lam)) LOADFAIL("cmaes checkpoint: non-finite distribution or population");
   for (long i = 0; i < n; i++)
     if (!(es->D[i] > 0)) LOADFAIL("cmaes checkpoint: non-positive axis length D[%ld]", i);
   for (long i = 0; i < n; i++)

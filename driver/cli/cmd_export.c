@@ -23,6 +23,7 @@
 #include "ospack/dump.h"
 #include "ospack/error.h"
 #include "ospack/lammps_mol.h"
+#include "ospack/real.h"
 #include "ospack/stl.h"
 
 #include <math.h>
@@ -91,50 +92,293 @@ static int write_stl(const osp_shape *s, const char *path, int resolution, int a
   return 0;
 }
 
-int cmd_export(int argc, char **argv)
-{
+/* Everything the command line says. */
+typedef struct export_args {
   shape_arg sa;
-  shape_arg_defaults(&sa);
-  const char *stl = NULL, *mol = NULL, *png = NULL, *dump = NULL, *cutaway = NULL, *fit = NULL,
-             *curve = NULL, *history = NULL, *sweep = NULL, *unit = "mm";
-  long resolution = 100, type = 1, frame = -1;
-  double rho = 1180.0, volume = 0, cut_y = NAN;
-  int ascii = 0;
+  const char *stl, *mol, *png, *dump, *cutaway, *fit, *curve, *history, *sweep, *unit;
+  long resolution, type, frame;
+  double rho, volume, cut_y;
+  int ascii;
+  const char *pos[2]; //!< the shape file, if given so
+  int npos;
+  int shape_flags;    //!< shape flags given (--shape, preset flags)
+} export_args;
+
+/* ---- the modes: which flags choose each, and what each does (one table, export_modes) */
+
+static int chosen_shape(const export_args *a)
+{
+  return a->stl || a->mol || (a->png && !a->fit && !a->sweep) || a->npos > 0 || a->shape_flags;
+}
+static int chosen_cutaway(const export_args *a) { return a->dump || a->cutaway; }
+static int chosen_fit(const export_args *a) { return a->fit || a->curve; }
+static int chosen_history(const export_args *a) { return a->history != NULL; }
+static int chosen_sweep(const export_args *a) { return a->sweep != NULL; }
+
+/* --history DIR: DIR/history.csv into DIR/history.png */
+static int run_history(const export_args *a)
+{
+  int st = plot_history(a->history);
+  if (st == 1) printf("ospack export: wrote %s/history.png\n", a->history);
+  return 0;
+}
+
+/* --sweep CSV --png FILE; the swept parameter's name is the first column of the first data line */
+static int run_sweep(const export_args *a)
+{
+  char label[128] = "";
+  FILE *fp = fopen(a->sweep, "r");
+  char line[1024];
+  if (fp && fgets(line, sizeof line, fp) && strncmp(line, "param,value,phi", 15) == 0 &&
+      fgets(line, sizeof line, fp)) {
+    size_t n = strcspn(line, ",\r\n");
+    if (n >= sizeof label) n = sizeof label - 1;
+    memcpy(label, line, n);
+    label[n] = '\0';
+    for (char *c = label; *c; c++)
+      if (*c == '_') *c = ' '; /* gnuplot would read '_' as a subscript */
+  }
+  if (fp) fclose(fp);
+  if (!label[0]) {
+    cli_error(CMD, "'%s' is not a sweep.csv with points (header param,value,phi,...)", a->sweep);
+    return 1;
+  }
+  int st = plot_sweep(CMD, a->sweep, a->png, label);
+  if (st == 1) printf("ospack export: wrote %s\n", a->png);
+  return 0;
+}
+
+/* --fit POINTS [--curve CURVE] --png FILE */
+static int run_fit(const export_args *a)
+{
+  int st = plot_fit(CMD, a->fit, a->curve, a->png);
+  if (st == 1) printf("ospack export: wrote %s\n", a->png);
+  return 0;
+}
+
+/* --dump FILE --cutaway PNG [--cut-y Y] [--frame K] */
+static int run_cutaway(const export_args *a)
+{
+  osp_dump d;
+  if (osp_dump_read(&d, a->dump, (int)a->frame)) {
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
+  }
+  if (!isnan(a->cut_y) && !(a->cut_y >= d.lo[1] && a->cut_y <= d.hi[1])) {
+    cli_error(CMD, "--cut-y %g is outside the box [%g, %g]", a->cut_y, d.lo[1], d.hi[1]);
+    osp_dump_free(&d);
+    return 1;
+  }
+  const char *base = strrchr(a->dump, '/');
+  int st = plot_cutaway(CMD, &d, a->cut_y, a->cutaway, base ? base + 1 : a->dump);
+  if (st == 1) printf("ospack export: %s: %zu spheres; wrote %s\n", a->dump, d.n, a->cutaway);
+  osp_dump_free(&d);
+  return 0;
+}
+
+/* --lammps-mol FILE: the molecule file, and how far LAMMPS's own sum over spheres would be off */
+static int write_mol(const osp_shape *s, const osp_rigid_props *rp, double rho, int type, const char *path)
+{
+  if (osp_lammps_mol_write(s, rho, type, path)) {
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
+  }
+  printf("  LAMMPS molecule %s (units si): mass %.10g kg (density %g), com 0 0 0, inertia "
+         "%.10g %.10g %.10g "
+         "0 0 0 kg m^2\n",
+         path, rp->mass, rho, rp->inertia[0], rp->inertia[1], rp->inertia[2]);
+  double sum = 0;
+  for (int i = 0; i < s->n; i++) {
+    double r3 = s->r[i] * s->r[i] * s->r[i];
+    sum += rho * 4.0 / 3.0 * OSP_PI * r3;
+  }
+  printf("      (the spheres summed, as LAMMPS would without these lines: mass %.10g kg, "
+         "%+.2f%%)\n",
+         sum, 100.0 * (sum - rp->mass) / rp->mass);
+  return 0;
+}
+
+/* the shape: --stl, --lammps-mol, --png, each if given */
+static int run_shape(const export_args *a)
+{
+  shape_arg sa = a->sa;
+  if (a->npos == 1) sa.shape = a->pos[0];
+  osp_shape s;
+  if (shape_arg_build(CMD, &sa, &s)) return 1;
+  if (a->volume > 0 && osp_shape_scale_to_volume(&s, a->volume)) {
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
+  }
+  osp_rigid_props rp;
+  if (osp_rigid_props_compute(&s, a->rho, &rp)) {
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
+  }
+  printf("ospack export: %s, %d sphere%s, union volume %.10g m^3, bounding diameter %.6g mm\n",
+         s.name, s.n, s.n > 1 ? "s" : "", s.volume, 1e3 * s.d_bounding);
+  int rc = 0;
+  if (a->stl) {
+    const double scale = strcmp(a->unit, "mm") == 0 ? 1000.0 : 1.0;
+    rc |= write_stl(&s, a->stl, (int)a->resolution, a->ascii, scale, a->unit);
+  }
+  if (a->mol && write_mol(&s, &rp, a->rho, (int)a->type, a->mol)) rc = 1;
+  if (a->png) {
+    int st = plot_shape(CMD, &s, a->png);
+    if (st == 1) printf("  picture %s\n", a->png);
+  }
+  return rc;
+}
+
+typedef struct export_mode {
+  int (*chosen)(const export_args *a); //!< the command line asks for this mode
+  int (*run)(const export_args *a);    //!< do it; the exit status
+} export_mode;
+
+static const export_mode export_modes[] = {
+    {chosen_shape, run_shape},     {chosen_cutaway, run_cutaway}, {chosen_fit, run_fit},
+    {chosen_history, run_history}, {chosen_sweep, run_sweep},
+};
+static const int export_nmodes = (int)(sizeof export_modes / sizeof export_modes[0]);
+
+/* ---- the command line */
+
+/* The flags that belong together or exclude each other; the number of problems (each printed). */
+static int check_combinations(const export_args *a, const cli_opt *opts, int nopts)
+{
+  int bad = 0, modes = 0;
+  for (int m = 0; m < export_nmodes; m++)
+    modes += export_modes[m].chosen(a) != 0;
+  if (a->npos > 1) {
+    cli_error(CMD, "one shape file expected, got '%s' and '%s'", a->pos[0], a->pos[1]);
+    bad++;
+  }
+  if (a->npos == 1 && opts[0].seen) {
+    cli_error(CMD, "give the shape either as a file ('%s') or with --shape, not both", a->pos[0]);
+    bad++;
+  }
+  if (modes == 0) {
+    cli_error(
+        CMD, "nothing to do: give --stl, --lammps-mol or --png for a shape, --dump with --cutaway, "
+             "--fit with --png, --history, or --sweep with --png");
+    bad++;
+  } else if (modes > 1) {
+    cli_error(CMD, "a shape export, --dump/--cutaway, --fit/--curve, --history and --sweep are "
+                   "separate uses; give one");
+    bad++;
+  }
+  if (chosen_shape(a) && !a->stl && !a->mol && !a->png) {
+    cli_error(CMD, "no output for the shape: give --stl, --lammps-mol and/or --png");
+    bad++;
+  }
+  if ((a->dump != NULL) != (a->cutaway != NULL)) {
+    cli_error(CMD, "--dump and --cutaway go together");
+    bad++;
+  }
+  if (a->curve && !a->fit) {
+    cli_error(CMD, "--curve needs --fit");
+    bad++;
+  }
+  if (a->fit && !a->png) {
+    cli_error(CMD, "--fit needs --png FILE");
+    bad++;
+  }
+  if (a->sweep && !a->png) {
+    cli_error(CMD, "--sweep needs --png FILE");
+    bad++;
+  }
+  if (strcmp(a->unit, "mm") != 0 && strcmp(a->unit, "m") != 0) {
+    cli_error(CMD, "--stl-unit must be mm or m, got '%s'", a->unit);
+    bad++;
+  }
+  for (int k = 0; k < nopts; k++) { /* STL and molecule flags without their output */
+    const char *f = opts[k].name;
+    if (!opts[k].seen) continue;
+    if (!a->stl && (!strcmp(f, "resolution") || !strcmp(f, "ascii") || !strcmp(f, "stl-unit"))) {
+      cli_error(CMD, "--%s applies to --stl only", f);
+      bad++;
+    }
+    if (!a->mol && (!strcmp(f, "density") || !strcmp(f, "type"))) {
+      cli_error(CMD, "--%s applies to --lammps-mol only", f);
+      bad++;
+    }
+    if (!a->cutaway && (!strcmp(f, "cut-y") || !strcmp(f, "frame"))) {
+      cli_error(CMD, "--%s applies to --cutaway only", f);
+      bad++;
+    }
+  }
+  return bad;
+}
+
+/* The outputs can be written (and are distinct), the inputs read; the number of problems. */
+static int check_files(const export_args *a)
+{
+  int bad = 0;
+  const char *outs[4] = {a->stl, a->mol, a->png, a->cutaway},
+             *names[4] = {"stl", "lammps-mol", "png", "cutaway"};
+  for (int i = 0; i < 4; i++) {
+    if (!outs[i]) continue;
+    bad += output_check(CMD, names[i], outs[i]);
+    for (int j = i + 1; j < 4; j++)
+      if (outs[j] && strcmp(outs[i], outs[j]) == 0) {
+        cli_error(CMD, "--%s and --%s name the same file '%s'", names[i], names[j], outs[i]);
+        bad++;
+      }
+  }
+  if (a->dump) bad += check_input("dump", a->dump);
+  if (a->fit) bad += check_input("fit", a->fit);
+  if (a->curve) bad += check_input("curve", a->curve);
+  if (a->sweep) bad += check_input("sweep", a->sweep);
+  if (a->history) {
+    char h[4096];
+    snprintf(h, sizeof h, "%s/history.csv", a->history);
+    if (access(h, R_OK) != 0) {
+      cli_error(CMD, "cannot read '%s' (--history DIR names an optimization directory)", h);
+      bad++;
+    }
+  }
+  return bad;
+}
+
+/* Parse and check the command line into *a: 0, -1 after --help, else the number of problems. */
+static int parse(int argc, char **argv, export_args *a)
+{
+  *a = (export_args){.unit = "mm", .resolution = 100, .type = 1, .frame = -1, .rho = 1180.0, .cut_y = NAN};
+  shape_arg_defaults(&a->sa);
   cli_opt opts[SHAPE_ARG_NOPTS + 24];
-  shape_arg_options(&sa, opts);
+  shape_arg_options(&a->sa, opts);
   int nopts = SHAPE_ARG_NOPTS;
   const cli_opt more[] = {
-      {"stl", 0, CLI_STRING, &stl, 1, 0, "FILE",
+      {"stl", 0, CLI_STRING, &a->stl, 1, 0, "FILE",
        "write the union surface as STL (closed, outward normals)", 0},
-      {"resolution", 'r', CLI_INT, &resolution, 8, 2000, "N",
+      {"resolution", 'r', CLI_INT, &a->resolution, 8, 2000, "N",
        "STL grid cells across the largest extent [100]", 0},
-      {"ascii", 0, CLI_FLAG, &ascii, 0, 0, NULL, "ASCII STL instead of binary", 0},
-      {"stl-unit", 0, CLI_STRING, &unit, 1, 0, "mm|m", "length unit of the STL coordinates [mm]",
+      {"ascii", 0, CLI_FLAG, &a->ascii, 0, 0, NULL, "ASCII STL instead of binary", 0},
+      {"stl-unit", 0, CLI_STRING, &a->unit, 1, 0, "mm|m", "length unit of the STL coordinates [mm]",
        0},
-      {"lammps-mol", 0, CLI_STRING, &mol, 1, 0, "FILE",
+      {"lammps-mol", 0, CLI_STRING, &a->mol, 1, 0, "FILE",
        "write a LAMMPS molecule file (SI) with the exact union mass, centre of mass, inertia", 0},
-      {"density", 0, CLI_REAL, &rho, 1e-3, 1e6, "RHO",
+      {"density", 0, CLI_REAL, &a->rho, 1e-3, 1e6, "RHO",
        "density for the molecule file [kg/m^3] [1180]", 0},
-      {"type", 0, CLI_INT, &type, 1, 1000000, "T", "LAMMPS atom type of the spheres [1]", 0},
-      {"volume", 0, CLI_REAL, &volume, 1e-18, 1.0, "V",
+      {"type", 0, CLI_INT, &a->type, 1, 1000000, "T", "LAMMPS atom type of the spheres [1]", 0},
+      {"volume", 0, CLI_REAL, &a->volume, 1e-18, 1.0, "V",
        "scale the shape to this volume first [m^3]", 0},
-      {"png", 0, CLI_STRING, &png, 1, 0, "FILE",
+      {"png", 0, CLI_STRING, &a->png, 1, 0, "FILE",
        "render the shape (or, with --fit, the fit) as PNG", 0},
-      {"dump", 'd', CLI_STRING, &dump, 1, 0, "FILE", "a packing (LAMMPS dump text) for --cutaway",
+      {"dump", 'd', CLI_STRING, &a->dump, 1, 0, "FILE", "a packing (LAMMPS dump text) for --cutaway",
        0},
-      {"frame", 0, CLI_INT, &frame, -1, 2e9, "K", "frame of the dump, 0 = first, -1 = last [-1]",
+      {"frame", 0, CLI_INT, &a->frame, -1, 2e9, "K", "frame of the dump, 0 = first, -1 = last [-1]",
        0},
-      {"cutaway", 0, CLI_STRING, &cutaway, 1, 0, "PNG",
+      {"cutaway", 0, CLI_STRING, &a->cutaway, 1, 0, "PNG",
        "draw the section of the packing by a plane y = const", 0},
-      {"cut-y", 0, CLI_REAL, &cut_y, -1e30, 1e30, "Y",
+      {"cut-y", 0, CLI_REAL, &a->cut_y, -1e30, 1e30, "Y",
        "height of the cutting plane, dump units [box middle]", 0},
-      {"fit", 0, CLI_STRING, &fit, 1, 0, "CSV",
+      {"fit", 0, CLI_STRING, &a->fit, 1, 0, "CSV",
        "draw these points (a_over_R,phi[,phi_err]) into --png", 0},
-      {"curve", 0, CLI_STRING, &curve, 1, 0, "CSV", "with --fit: the curve of `ospack fit --out`",
+      {"curve", 0, CLI_STRING, &a->curve, 1, 0, "CSV", "with --fit: the curve of `ospack fit --out`",
        0},
-      {"history", 0, CLI_STRING, &history, 1, 0, "DIR",
+      {"history", 0, CLI_STRING, &a->history, 1, 0, "DIR",
        "draw DIR/history.csv of an optimization into DIR/history.png", 0},
-      {"sweep", 0, CLI_STRING, &sweep, 1, 0, "CSV",
+      {"sweep", 0, CLI_STRING, &a->sweep, 1, 0, "CSV",
        "draw a sweep.csv of `ospack sweep` (e.g. of an interrupted sweep) into --png", 0},
   };
   for (unsigned k = 0; k < sizeof more / sizeof more[0]; k++)
@@ -149,194 +393,23 @@ int cmd_export(int argc, char **argv)
       "union\n"
       "mass and inertia) and pictures (shape render, section of a packing, wall-model fit,\n"
       "optimization history; PNG through gnuplot when it is on PATH).";
-  const char *pos[2];
-  int npos = 0;
-  int bad = cli_parse(CMD, argc, argv, 1, opts, nopts, pos, 2, &npos, usage);
-  if (bad < 0) return 0;
-  int shape_flags = 0;
+  int bad = cli_parse(CMD, argc, argv, 1, opts, nopts, a->pos, 2, &a->npos, usage);
+  if (bad < 0) return -1;
   for (int k = 0; k < SHAPE_ARG_NOPTS; k++)
-    shape_flags += opts[k].seen;
-  const int shape_mode = stl || mol || (png && !fit && !sweep) || npos > 0 || shape_flags;
-  const int modes =
-      shape_mode + (dump || cutaway) + (fit || curve) + (history != NULL) + (sweep != NULL);
-  if (npos > 1) {
-    cli_error(CMD, "one shape file expected, got '%s' and '%s'", pos[0], pos[1]);
-    bad++;
-  }
-  if (npos == 1 && opts[0].seen) {
-    cli_error(CMD, "give the shape either as a file ('%s') or with --shape, not both", pos[0]);
-    bad++;
-  }
-  if (modes == 0) {
-    cli_error(
-        CMD, "nothing to do: give --stl, --lammps-mol or --png for a shape, --dump with --cutaway, "
-             "--fit with --png, --history, or --sweep with --png");
-    bad++;
-  } else if (modes > 1) {
-    cli_error(CMD, "a shape export, --dump/--cutaway, --fit/--curve, --history and --sweep are "
-                   "separate uses; give one");
-    bad++;
-  }
-  if (shape_mode && !stl && !mol && !png) {
-    cli_error(CMD, "no output for the shape: give --stl, --lammps-mol and/or --png");
-    bad++;
-  }
-  if ((dump != NULL) != (cutaway != NULL)) {
-    cli_error(CMD, "--dump and --cutaway go together");
-    bad++;
-  }
-  if (curve && !fit) {
-    cli_error(CMD, "--curve needs --fit");
-    bad++;
-  }
-  if (fit && !png) {
-    cli_error(CMD, "--fit needs --png FILE");
-    bad++;
-  }
-  if (sweep && !png) {
-    cli_error(CMD, "--sweep needs --png FILE");
-    bad++;
-  }
-  if (strcmp(unit, "mm") != 0 && strcmp(unit, "m") != 0) {
-    cli_error(CMD, "--stl-unit must be mm or m, got '%s'", unit);
-    bad++;
-  }
-  for (int k = 0; k < nopts; k++) { /* STL and molecule flags without their output */
-    const char *f = opts[k].name;
-    if (!opts[k].seen) continue;
-    if (!stl && (!strcmp(f, "resolution") || !strcmp(f, "ascii") || !strcmp(f, "stl-unit"))) {
-      cli_error(CMD, "--%s applies to --stl only", f);
-      bad++;
-    }
-    if (!mol && (!strcmp(f, "density") || !strcmp(f, "type"))) {
-      cli_error(CMD, "--%s applies to --lammps-mol only", f);
-      bad++;
-    }
-    if (!cutaway && (!strcmp(f, "cut-y") || !strcmp(f, "frame"))) {
-      cli_error(CMD, "--%s applies to --cutaway only", f);
-      bad++;
-    }
-  }
-  const char *outs[4] = {stl, mol, png, cutaway},
-             *names[4] = {"stl", "lammps-mol", "png", "cutaway"};
-  for (int a = 0; a < 4; a++) {
-    if (!outs[a]) continue;
-    bad += output_check(CMD, names[a], outs[a]);
-    for (int b = a + 1; b < 4; b++)
-      if (outs[b] && strcmp(outs[a], outs[b]) == 0) {
-        cli_error(CMD, "--%s and --%s name the same file '%s'", names[a], names[b], outs[a]);
-        bad++;
-      }
-  }
-  if (dump) bad += check_input("dump", dump);
-  if (fit) bad += check_input("fit", fit);
-  if (curve) bad += check_input("curve", curve);
-  if (sweep) bad += check_input("sweep", sweep);
-  if (history) {
-    char h[4096];
-    snprintf(h, sizeof h, "%s/history.csv", history);
-    if (access(h, R_OK) != 0) {
-      cli_error(CMD, "cannot read '%s' (--history DIR names an optimization directory)", h);
-      bad++;
-    }
-  }
+    a->shape_flags += opts[k].seen;
+  bad += check_combinations(a, opts, nopts);
+  bad += check_files(a);
+  return bad;
+}
+
+int cmd_export(int argc, char **argv)
+{
+  export_args a;
+  int bad = parse(argc, argv, &a);
+  if (bad < 0) return 0;
   if (bad) return 1;
   if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
-
-  /* ---- the drawing-only modes */
-  if (history) {
-    int st = plot_history(history);
-    if (st == 1) printf("ospack export: wrote %s/history.png\n", history);
-    return 0;
-  }
-  if (sweep) {
-    /* the swept parameter's name: the first column of the first data line */
-    char label[128] = "";
-    FILE *fp = fopen(sweep, "r");
-    char line[1024];
-    if (fp && fgets(line, sizeof line, fp) && strncmp(line, "param,value,phi", 15) == 0 &&
-        fgets(line, sizeof line, fp)) {
-      size_t n = strcspn(line, ",\r\n");
-      if (n >= sizeof label) n = sizeof label - 1;
-      memcpy(label, line, n);
-      label[n] = '\0';
-      for (char *c = label; *c; c++)
-        if (*c == '_') *c = ' '; /* gnuplot would read '_' as a subscript */
-    }
-    if (fp) fclose(fp);
-    if (!label[0]) {
-      cli_error(CMD, "'%s' is not a sweep.csv with points (header param,value,phi,...)", sweep);
-      return 1;
-    }
-    int st = plot_sweep(CMD, sweep, png, label);
-    if (st == 1) printf("ospack export: wrote %s\n", png);
-    return 0;
-  }
-  if (fit) {
-    int st = plot_fit(CMD, fit, curve, png);
-    if (st == 1) printf("ospack export: wrote %s\n", png);
-    return 0;
-  }
-  if (dump) {
-    osp_dump d;
-    if (osp_dump_read(&d, dump, (int)frame)) {
-      cli_error(CMD, "%s", osp_error_message());
-      return 1;
-    }
-    if (!isnan(cut_y) && !(cut_y >= d.lo[1] && cut_y <= d.hi[1])) {
-      cli_error(CMD, "--cut-y %g is outside the box [%g, %g]", cut_y, d.lo[1], d.hi[1]);
-      osp_dump_free(&d);
-      return 1;
-    }
-    const char *base = strrchr(dump, '/');
-    int st = plot_cutaway(CMD, &d, cut_y, cutaway, base ? base + 1 : dump);
-    if (st == 1) printf("ospack export: %s: %zu spheres; wrote %s\n", dump, d.n, cutaway);
-    osp_dump_free(&d);
-    return 0;
-  }
-
-  /* ---- shape mode */
-  if (npos == 1) sa.shape = pos[0];
-  osp_shape s;
-  if (shape_arg_build(CMD, &sa, &s)) return 1;
-  if (volume > 0 && osp_shape_scale_to_volume(&s, volume)) {
-    cli_error(CMD, "%s", osp_error_message());
-    return 1;
-  }
-  osp_rigid_props rp;
-  if (osp_rigid_props_compute(&s, rho, &rp)) {
-    cli_error(CMD, "%s", osp_error_message());
-    return 1;
-  }
-  printf("ospack export: %s, %d sphere%s, union volume %.10g m^3, bounding diameter %.6g mm\n",
-         s.name, s.n, s.n > 1 ? "s" : "", s.volume, 1e3 * s.d_bounding);
-  int rc = 0;
-  if (stl) {
-    const double scale = strcmp(unit, "mm") == 0 ? 1000.0 : 1.0;
-    rc |= write_stl(&s, stl, (int)resolution, ascii, scale, unit);
-  }
-  if (mol) {
-    if (osp_lammps_mol_write(&s, rho, (int)type, mol)) {
-      cli_error(CMD, "%s", osp_error_message());
-      rc = 1;
-    } else {
-      printf("  LAMMPS molecule %s (units si): mass %.10g kg (density %g), com 0 0 0, inertia "
-             "%.10g %.10g %.10g "
-             "0 0 0 kg m^2\n",
-             mol, rp.mass, rho, rp.inertia[0], rp.inertia[1], rp.inertia[2]);
-      double sum = 0;
-      for (int i = 0; i < s.n; i++) {
-        double r3 = s.r[i] * s.r[i] * s.r[i];
-        sum += rho * 4.0 / 3.0 * 3.14159265358979323846 * r3;
-      }
-      printf("      (the spheres summed, as LAMMPS would without these lines: mass %.10g kg, "
-             "%+.2f%%)\n",
-             sum, 100.0 * (sum - rp.mass) / rp.mass);
-    }
-  }
-  if (png) {
-    int st = plot_shape(CMD, &s, png);
-    if (st == 1) printf("  picture %s\n", png);
-  }
-  return rc;
+  for (int m = 0; m < export_nmodes; m++)
+    if (export_modes[m].chosen(&a)) return export_modes[m].run(&a);
+  return 1; /* not reached: parse() accepts exactly one mode */
 }

@@ -3,6 +3,7 @@
 #include "commands.h"
 #include "jsonout.h"
 #include "pour_arg.h"
+#include "replica.h"
 #include "shape_arg.h"
 
 #include "ospack/config.h"
@@ -192,18 +193,25 @@ int cmd_pour(int argc, char **argv)
                    (long long)seed, dump);
     }
   } else {
-    double sum = 0, sum2 = 0, sc = 0, sc2 = 0, wall = 0, sps = 0;
+    double wall = 0, sps = 0, *v = malloc(2 * (size_t)K * sizeof *v);
+    if (!v) {
+      cli_error(CMD, "out of memory");
+      osp_sim_destroy(&keep);
+      free(res);
+      free(status);
+      free(msg);
+      return 1;
+    }
     for (int k = 0; k < K; k++) {
-      sum += res[k].phi.phi;
-      sum2 += res[k].phi.phi * res[k].phi.phi;
-      sc += res[k].phi.phi_com;
-      sc2 += res[k].phi.phi_com * res[k].phi.phi_com;
+      v[k] = res[k].phi.phi;
+      v[K + k] = res[k].phi.phi_com;
       wall += res[k].wall_seconds;
       sps += res[k].sphere_steps_per_second;
     }
-    double mean = sum / K, mc = sc / K;
-    double err = K > 1 ? sqrt(fmax(0.0, (sum2 - K * mean * mean) / (K - 1)) / K) : res[0].phi.phi_err;
-    double errc = K > 1 ? sqrt(fmax(0.0, (sc2 - K * mc * mc) / (K - 1)) / K) : 0.0;
+    double mean, mc, err = res[0].phi.phi_err, errc = 0.0;
+    replica_mean_err(v, K, &mean, &err);
+    replica_mean_err(v + K, K, &mc, &errc);
+    free(v);
     for (int k = 0; k < K; k++) {
       const osp_pour_result *r = &res[k];
       printf("seed %-6lld phi = %.4f  phi_com = %.4f  thirds %.4f %.4f %.4f  steps %ld  t = %.3f s  %s  %.1f s  %.3g sphere-steps/s\n",

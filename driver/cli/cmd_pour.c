@@ -3,13 +3,13 @@
 #include "commands.h"
 #include "jsonout.h"
 #include "pour_arg.h"
+#include "replica.h"
 #include "shape_arg.h"
-
-#include "bench_bed.h"
 
 #include "ospack/config.h"
 #include "ospack/error.h"
 #include "ospack/fileio.h"
+#include "ospack/lammps_data.h"
 #include "ospack/pour.h"
 
 #include <math.h>
@@ -30,7 +30,7 @@ static void progress_line(void *ctx, double t, double ke, double h, double sps)
   fflush(stderr);
 }
 
-/* --write-initial: the inserted column, before the first step, as LAMMPS input (bench_bed.h) */
+/* --write-initial: the inserted column, before the first step, as LAMMPS input (lammps_data.h) */
 typedef struct initial_ctx {
   const char *prefix; //!< PREFIX.data, PREFIX.rigid
   const char *shape;  //!< shape name for the comment line
@@ -44,7 +44,7 @@ static int write_initial(void *ctx, const osp_system *s)
   snprintf(comment, sizeof comment,
            "ospack pour initial column: %d x %s, seed %llu, dt %.9e s, at rest", s->nbody,
            c->shape, (unsigned long long)c->seed, s->dt);
-  return bench_write_lammps(s, c->prefix, comment);
+  return osp_lammps_data_write(s, c->prefix, comment);
 }
 
 static json_t *result_json(const osp_pour_result *r, unsigned long long seed)
@@ -196,18 +196,25 @@ int cmd_pour(int argc, char **argv)
                    (long long)seed, dump);
     }
   } else {
-    double sum = 0, sum2 = 0, sc = 0, sc2 = 0, wall = 0, sps = 0;
+    double wall = 0, sps = 0, *v = malloc(2 * (size_t)K * sizeof *v);
+    if (!v) {
+      cli_error(CMD, "out of memory");
+      osp_sim_destroy(&keep);
+      free(res);
+      free(status);
+      free(msg);
+      return 1;
+    }
     for (int k = 0; k < K; k++) {
-      sum += res[k].phi.phi;
-      sum2 += res[k].phi.phi * res[k].phi.phi;
-      sc += res[k].phi.phi_com;
-      sc2 += res[k].phi.phi_com * res[k].phi.phi_com;
+      v[k] = res[k].phi.phi;
+      v[K + k] = res[k].phi.phi_com;
       wall += res[k].wall_seconds;
       sps += res[k].sphere_steps_per_second;
     }
-    double mean = sum / K, mc = sc / K;
-    double err = K > 1 ? sqrt(fmax(0.0, (sum2 - K * mean * mean) / (K - 1)) / K) : res[0].phi.phi_err;
-    double errc = K > 1 ? sqrt(fmax(0.0, (sc2 - K * mc * mc) / (K - 1)) / K) : 0.0;
+    double mean, mc, err = res[0].phi.phi_err, errc = 0.0;
+    replica_mean_err(v, K, &mean, &err);
+    replica_mean_err(v + K, K, &mc, &errc);
+    free(v);
     for (int k = 0; k < K; k++) {
       const osp_pour_result *r = &res[k];
       printf("seed %-6lld phi = %.4f  phi_com = %.4f  thirds %.4f %.4f %.4f  steps %ld  t = %.3f s  %s  %.1f s  %.3g sphere-steps/s\n",

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # ospack optimize --resume: a run killed with SIGKILL at a random moment -- ten times -- and
 # resumed each time reaches exactly the history of the uninterrupted run (every column but
-# wall_seconds), the same last population and the same best and mean shapes.  Right after each
+# wall_seconds), the same last population, the same best and mean shapes and the same means.csv
+# (every generation's mean, rebuilt by the resumes).  Right after each
 # kill, history.csv agrees with the checkpoint (it trails it by at most one generation).
 # Usage: bash cli_optimize_resume.sh /path/to/ospack /path/to/tests
 set -u
@@ -79,8 +80,11 @@ grep -q "resumed at generation" "$T/b/log.txt" || fail "log.txt does not record 
 cmp -s <(cut -d, -f1-9 "$T/a/history.csv") <(cut -d, -f1-9 "$T/b/history.csv") ||
   fail "resumed history differs: $(diff <(cut -d, -f1-9 "$T/a/history.csv") <(cut -d, -f1-9 "$T/b/history.csv"))"
 [ "$(wc -l < "$T/b/history.csv")" -eq $((GENS + 1)) ] || fail "resumed history is incomplete"
-for f in population.csv best.json mean.json; do
+for f in population.csv best.json mean.json means.csv; do
   cmp -s "$T/a/$f" "$T/b/$f" || fail "$f differs after resuming"
 done
+# means.csv: one row per generation, 1..GENS in order, the last row the mean of mean.json's run
+[ "$(awk -F, 'NR > 1 { if ($1 != NR - 1) bad = 1; n++ } END { print bad ? -1 : n }' "$T/b/means.csv")" -eq "$GENS" ] ||
+  fail "means.csv does not hold generations 1..$GENS in order: $(cut -d, -f1 "$T/b/means.csv" | tr '\n' ' ')"
 ls "$T/b" | grep -q tmp && fail "temporary files left in the run directory: $(ls "$T/b")"
 echo "cli_optimize_resume: all checks passed"

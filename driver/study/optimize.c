@@ -8,7 +8,8 @@
  *   round r: CMA-ES hands out replacements for the failed candidates of round r - 1 (at most
  *            maxresample = 5 rounds; then a candidate takes the worst rank); evaluate, tell
  *   done:    record the history row, then write checkpoint, history.csv, population.csv,
- *            best.json, mean.json (each atomically, the checkpoint first), log.txt, progress.
+ *            best.json, mean.json, means.csv (each atomically, the checkpoint first), log.txt,
+ *            progress.
  *
  * Seeds.  Pour seed = osp_opt_seed(run seed, g, r, k), a splitmix64 hash, so the pours of a
  * resumed run, of a run on another number of threads or ranks, and of the uninterrupted run are
@@ -66,7 +67,7 @@ static const char *const hist_header =
 
 /* the files of a run directory, in the order they are rewritten */
 static const char *const run_files[] = {"checkpoint", "history.csv", "population.csv", "best.json",
-                                        "mean.json"};
+                                        "mean.json", "means.csv"};
 
 /* One evaluation of the last generation (population.csv). */
 typedef struct opt_eval {
@@ -637,6 +638,51 @@ static int write_shape(osp_opt *o, const double *u, const char *name, const char
   return osp_shape_write(&s, path);
 }
 
+/* means.csv: the distribution mean after each generation (its parameters as in
+ * population.csv, and sigma), one row per generation.  The checkpoint does not hold the past
+ * means, so the file keeps its own rows before this generation and this generation's row is
+ * written from the state; a resume writes the checkpoint's generation again, so a row lost to a
+ * stop between the checkpoint and this file comes back, and rows beyond the checkpoint (an
+ * older checkpoint put back) are dropped. */
+static int write_means(osp_opt *o)
+{
+  char path[4096], nm[32];
+  join_path(path, sizeof path, o->dir, "means.csv");
+  FILE *old = fopen(path, "r");
+  osp_afile af;
+  int st = osp_afile_open(&af, path);
+  if (st) {
+    if (old) fclose(old);
+    return st;
+  }
+  fprintf(af.fp, "generation,sigma");
+  for (int i = 0; i < o->n; i++) fprintf(af.fp, ",%s", param_name(i, nm, sizeof nm));
+  fputc('\n', af.fp);
+  if (old) {
+    char *line = NULL;
+    size_t cap = 0;
+    int first = 1;
+    while (getline(&line, &cap, old) > 0) {
+      if (first) { /* the header */
+        first = 0;
+        continue;
+      }
+      char *end;
+      long g = strtol(line, &end, 10);
+      if (end != line && *end == ',' && g >= 1 && g < o->nrow) fputs(line, af.fp);
+    }
+    free(line);
+    fclose(old);
+  }
+  double u[OSP_OPT_MAX_PARAMS], p[OSP_OPT_MAX_PARAMS];
+  cmaes_mean(o->es, u);
+  osp_opt_decode(&o->c, u, p);
+  fprintf(af.fp, "%ld,%.17g", o->nrow, cmaes_sigma(o->es));
+  for (int i = 0; i < o->n; i++) fprintf(af.fp, ",%.17g", p[i]);
+  fputc('\n', af.fp);
+  return osp_afile_commit(&af);
+}
+
 /* Every view of the state (after the checkpoint). */
 static int write_views(osp_opt *o)
 {
@@ -646,7 +692,8 @@ static int write_views(osp_opt *o)
   double u[OSP_OPT_MAX_PARAMS];
   if (isfinite(cmaes_best(o->es, u))) OSP_TRY(write_shape(o, u, "best.json", "best"));
   cmaes_mean(o->es, u);
-  return write_shape(o, u, "mean.json", "mean");
+  OSP_TRY(write_shape(o, u, "mean.json", "mean"));
+  return write_means(o);
 }
 
 static int open_log(osp_opt *o)

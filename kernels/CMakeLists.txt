@@ -1,6 +1,9 @@
-# libospack: the numerical library.  Every kernels/*.c is part of it.  Installed with the CMA-ES
+# libospack: the numerical library.  Every kernels/*/*.c is part of it (base: allocation,
+# errors, files, timers; shape: shapes, their union, shape files, STL, LAMMPS molecules; engine:
+# the system and the step; pour: insertion, the pour, phi, packings' files; analysis: g(r), S(q),
+# the wall fit).  Installed with the CMA-ES
 # library (CMakeLists.txt at the top; the package files ospack.pc.in, ospackConfig.cmake.in here).
-file(GLOB OSP_KERNEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
+file(GLOB OSP_KERNEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.c)
 add_library(ospack STATIC ${OSP_KERNEL_SOURCES})
 target_include_directories(ospack PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                          $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>

@@ -25,7 +25,7 @@ check() {
   done
 }
 check include/ospack '*.h'
-check kernels '*.[ch]' $(headers kernels)
+for k in kernels/*/; do check "${k%/}" '*.[ch]' $(headers kernels/*); done
 check driver/cmaes '*.[ch]' $(headers driver/cmaes)
 check driver/study '*.[ch]' $(headers driver/study)
 check driver/cli '[!c]*.[ch]' $(headers driver/cli driver/study)
@@ -35,7 +35,7 @@ check driver/cli 'cmd_bench*.c' $(headers driver/cli driver/study driver/cmaes p
 check driver main.c $(headers driver/cli)
 check perf '*.[ch]' $(headers perf)
 # the header graph (edges header -> included header, by file name): tsort reports a cycle
-edges=$(for h in include/ospack/*.h kernels/*.h driver/*/*.h perf/*.h; do
+edges=$(for h in include/ospack/*.h kernels/*/*.h driver/*/*.h perf/*.h; do
           sed -n 's/^#include "\([^"]*\)".*/\1/p' "$h" | while read -r inc; do
             echo "$(basename "$h") $(basename "$inc")"
           done

@@ -1,4 +1,4 @@
-/** \file fuzz_shape.c  Fuzz target: the shape-file reader (kernels/shape_io.c).
+/** \file fuzz_shape.c  Fuzz target: the shape-file reader (kernels/shape/shape_io.c).
  *
  * The input is the content of a shape file.  osp_shape_parse is what osp_shape_read calls
  * after reading the file, so every byte sequence a user can put in a file reaches the same

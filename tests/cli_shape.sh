@@ -122,7 +122,7 @@ refuse "malformed axes" "--axes expects three positive numbers A,B,C in metres, 
 refuse "a negative axis" "--axes expects three positive numbers A,B,C in metres, got '1e-3,-2e-3,1e-3'" \
   --preset ellipsoid --axes 1e-3,-2e-3,1e-3
 refuse "a non-number" "--delta expects a finite number, got 'abc'" --preset trimer --delta abc
-refuse "a zero radius" "--radius 0 is out of range [1e-12, 1000]" --preset sphere --radius 0
+refuse "a zero radius" "--radius 0 is out of range [1e-06, 1]" --preset sphere --radius 0
 refuse "an apex angle too small" \
   "trimer: at delta 0.45 the apex angle 10 deg puts the apex sphere 4.471 a from the others" --preset trimer --theta 10
 refuse "too few spheroid spheres" "spheroid: 2 spheres leave gaps at aspect 1.5; use at least 3" --preset spheroid --n 2

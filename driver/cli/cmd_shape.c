@@ -8,6 +8,7 @@
  * output files are written only when everything succeeded, each atomically. */
 #include "cli.h"
 #include "commands.h"
+#include "shape_arg.h"
 
 #include "ospack/error.h"
 #include "ospack/fileio.h"
@@ -154,32 +155,28 @@ int cmd_shape(int argc, char **argv)
   osp_preset_args pa;
   osp_preset_defaults(&pa);
   const char *preset = NULL, *out = NULL, *json = NULL, *axes_s = NULL;
-  double delta = pa.delta, theta = pa.theta, aspect = pa.aspect, radius = pa.a, volume = 0;
+  double volume = 0;
   long n = 0;
-  char help_preset[256], help_n[200];
+  char help_preset[256];
   snprintf(help_preset, sizeof help_preset, "named shape: %s", osp_shape_preset_names());
-  snprintf(help_n, sizeof help_n,
-           "ring/spheroid/ellipsoid: spheres; trimer-smooth: extra per edge (defaults 6/9/19/1)");
-  cli_opt opts[] = {
+  cli_opt opts[2 + SHAPE_PRESET_NOPTS + 3] = {
       {"preset", 'p', CLI_STRING, &preset, 0, -1, "NAME", help_preset, 0},
-      {"delta", 0, CLI_REAL, &delta, 0, 2.0 / sqrt(3.0), "X",
-       "trimer, ring: centre distance from the centre of mass / a (default 0.45)", 0},
-      {"theta", 0, CLI_REAL, &theta, 1e-6, 180, "DEG", "trimer: apex angle in degrees (default 60)",
-       0},
-      {"n", 'n', CLI_INT, &n, 1, OSP_SHAPE_MAX, "N", help_n, 0},
-      {"axes", 0, CLI_STRING, &axes_s, 0, -1, "A,B,C",
-       "ellipsoid semi-axes in m (default 1.5a,1.25a,a)", 0},
-      {"aspect", 0, CLI_REAL, &aspect, 1, 100, "X", "spheroid: long/short axis ratio (default 1.5)",
-       0},
-      {"radius", 'a', CLI_REAL, &radius, 1e-12, 1e3, "A",
-       "sphere radius a of the named shapes in m (default 0.002)", 0},
+  };
+  shape_preset_options(&pa, &n, &axes_s, opts + 1);
+  for (int k = 1; k <= SHAPE_PRESET_NOPTS; k++) { /* this command's short names */
+    if (!strcmp(opts[k].name, "n")) opts[k].shortname = 'n';
+    if (!strcmp(opts[k].name, "radius")) opts[k].shortname = 'a';
+  }
+  int k0 = 1 + SHAPE_PRESET_NOPTS;
+  const cli_opt rest[] = {
       {"volume", 0, CLI_REAL, &volume, 1e-36, 1e9, "V",
        "scale the shape to this union volume in m^3", 0},
       {"output", 'o', CLI_STRING, &out, 0, -1, "FILE",
        "write the shape file (JSON, principal frame)", 0},
       {"json", 0, CLI_STRING, &json, 0, -1, "FILE", "write the results as JSON", 0},
   };
-  const int nopts = (int)(sizeof opts / sizeof opts[0]);
+  for (size_t k = 0; k < sizeof rest / sizeof rest[0]; k++) opts[k0 + k] = rest[k];
+  const int nopts = k0 + (int)(sizeof rest / sizeof rest[0]);
   const char *pos[1] = {NULL};
   int npos = 0;
   int rc = cli_parse(CMD, argc, argv, 1, opts, nopts, pos, 1, &npos,
@@ -235,14 +232,10 @@ int cmd_shape(int argc, char **argv)
   double vref;
   char vref_what[96];
   if (preset) {
-    pa.a = radius;
-    pa.delta = delta;
-    pa.theta = theta;
-    pa.aspect = aspect;
     pa.n = (int)n;
     rc = osp_shape_preset(s, preset, &pa);
-    vref = 4.0 / 3.0 * OSP_PI * radius * radius * radius;
-    snprintf(vref_what, sizeof vref_what, "volumes of a sphere of radius a = %g m", radius);
+    vref = 4.0 / 3.0 * OSP_PI * pa.a * pa.a * pa.a;
+    snprintf(vref_what, sizeof vref_what, "volumes of a sphere of radius a = %g m", pa.a);
   } else {
     rc = osp_shape_read(s, file);
     double rmax = 0;

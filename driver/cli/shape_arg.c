@@ -20,23 +20,30 @@ void shape_arg_defaults(shape_arg *sa)
   sa->n = -1;
 }
 
+void shape_preset_options(osp_preset_args *args, long *n, const char **axes, cli_opt *o)
+{
+  const cli_opt t[SHAPE_PRESET_NOPTS] = {
+      {"delta", 0, CLI_REAL, &args->delta, 0.0, 2.0 / sqrt(3.0), "X",
+       "trimer, ring: centre distance from the centre of mass / a (at 2/sqrt(3) neighbours "
+       "touch) [0.45]", 0},
+      {"theta", 0, CLI_REAL, &args->theta, 1e-6, 180.0, "DEG", "trimer: in-plane apex angle [60]", 0},
+      {"n", 0, CLI_INT, n, 1, OSP_SHAPE_MAX, "N",
+       "spheres of a ring/spheroid/ellipsoid (6/9/19); extra spheres per edge of trimer-smooth (1)",
+       0},
+      {"aspect", 0, CLI_REAL, &args->aspect, 1.0, 100.0, "X", "spheroid: long/short axis ratio [1.5]", 0},
+      {"axes", 0, CLI_STRING, axes, 1, 0, "A,B,C", "ellipsoid: semi-axes [m] [1.5a,1.25a,a]", 0},
+      {"radius", 0, CLI_REAL, &args->a, 1e-6, 1.0, "M", "sphere radius a of the presets [m] [0.002]", 0},
+  };
+  for (int k = 0; k < SHAPE_PRESET_NOPTS; k++) o[k] = t[k];
+}
+
 void shape_arg_options(shape_arg *sa, cli_opt *o)
 {
-  const cli_opt t[SHAPE_ARG_NOPTS] = {
-      {"shape", 0, CLI_STRING, &sa->shape, 1, 0, "NAME|FILE",
-       "preset (sphere, trimer, ring, trimer-smooth, spheroid, ellipsoid, touching-trimer), "
-       "a shape file, or genome:r0,r1,theta1,phi1,o1,... (the optimizer's parameters as in its "
-       "population.csv: radii in r_max, angles in rad; scaled to a sphere of 2 mm's volume) [trimer]", 0},
-      {"delta", 0, CLI_REAL, &sa->args.delta, 0.0, 2.0, "X",
-       "trimer: centre distance from the centre of mass / a [0.45]", 0},
-      {"theta", 0, CLI_REAL, &sa->args.theta, 1.0, 179.0, "DEG", "trimer: in-plane apex angle [60]", 0},
-      {"n", 0, CLI_INT, &sa->n, 1, 256, "N",
-       "spheres of a ring/spheroid/ellipsoid; extra spheres per edge of trimer-smooth", 0},
-      {"aspect", 0, CLI_REAL, &sa->args.aspect, 1.0, 10.0, "X", "spheroid: long/short axis ratio [1.5]", 0},
-      {"axes", 0, CLI_STRING, &sa->axes, 1, 0, "A,B,C", "ellipsoid: semi-axes [m]", 0},
-      {"radius", 0, CLI_REAL, &sa->args.a, 1e-6, 1.0, "M", "sphere radius a of the presets [m] [0.002]", 0},
-  };
-  for (int k = 0; k < SHAPE_ARG_NOPTS; k++) o[k] = t[k];
+  o[0] = (cli_opt){"shape", 0, CLI_STRING, &sa->shape, 1, 0, "NAME|FILE",
+                   "preset (sphere, trimer, ring, trimer-smooth, spheroid, ellipsoid, touching-trimer), "
+                   "a shape file, or genome:r0,r1,theta1,phi1,o1,... (the optimizer's parameters as in its "
+                   "population.csv: radii in r_max, angles in rad; scaled to a sphere of 2 mm's volume) [trimer]", 0};
+  shape_preset_options(&sa->args, &sa->n, &sa->axes, o + 1);
 }
 
 static int parse_axes(const char *cmd, const char *txt, double ax[3])

@@ -15,7 +15,13 @@ typedef struct shape_arg {
 
 void shape_arg_defaults(shape_arg *sa);
 
-#define SHAPE_ARG_NOPTS 7
+#define SHAPE_PRESET_NOPTS 6
+#define SHAPE_ARG_NOPTS (1 + SHAPE_PRESET_NOPTS)
+
+/** The preset flags (--delta, --theta, --n, --aspect, --axes, --radius) into
+ *  opts[0..SHAPE_PRESET_NOPTS): one table for every command that builds a named shape (shape,
+ *  export, pour, sweep, gofr), the ranges the kernel's own bounds where it has one. */
+void shape_preset_options(osp_preset_args *args, long *n, const char **axes, cli_opt *opts);
 
 /** Write the SHAPE_ARG_NOPTS options (--shape, --delta, --theta, --n, --aspect, --axes,
  *  --radius) into opts[0..SHAPE_ARG_NOPTS). */

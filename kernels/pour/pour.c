@@ -241,14 +241,8 @@ static void add_timers(osp_pour_result *res, const osp_sim *sim)
   res->neighbour_builds += sim->nl->builds;
 }
 
-int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pour_config *cfg,
-                 osp_pour_result *res, osp_sim **keep)
+static int check_config(const osp_pour_config *cfg)
 {
-  double wall0 = osp_wtime();
-  memset(res, 0, sizeof *res);
-  if (keep) *keep = NULL;
-  int n = osp_pour_particles(shape, par_in, cfg);
-  if (n < 1) return OSP_ERROR(OSP_ERANGE, "need at least one particle");
   if (!(cfg->stiffness >= 0 && cfg->stiffness <= 1))
     return OSP_ERROR(OSP_ERANGE, "stiffness scale %g must be in [0, 1] (0: chosen by the pour)", cfg->stiffness);
   if (cfg->stiffness == 0 &&
@@ -261,193 +255,266 @@ int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pou
     return OSP_ERROR(OSP_ERANGE, "rain needs a layer height and a landing threshold > 0");
   if (!(cfg->phi_column > 0.0 && cfg->phi_column < 0.5))
     return OSP_ERROR(OSP_ERANGE, "column packing fraction %g must be in (0, 0.5)", cfg->phi_column);
-  osp_params par = *par_in;
-  double d = shape->d_bounding;
-  double box = box_side(shape, par_in, cfg);
-  double area = floor_area(par_in, box);
-  double s0 = cfg->stiffness > 0 ? cfg->stiffness : cfg->stiffness_min;
-  par.E = par_in->E * s0;
-  osp_system *s = NULL;
-  OSP_TRY(osp_system_create(&s, shape, n, box, box, &par));
-  int layers = rain_layers(cfg, shape, area, n);
+  return OSP_OK;
+}
+
+/* A pour in progress: the simulation, the layers still to come, the clock and the end rules. */
+typedef struct pour_run {
+  const osp_shape *shape;
+  const osp_pour_config *cfg;
+  osp_params par;       /* the parameters with the stiffness of the start */
+  osp_pour_result *res;
+  osp_system *s;
+  osp_sim *sim;
   osp_rng rng;
-  osp_rng_seed(&rng, cfg->seed);
-  double bed_top, ztop, stretch = 1.0;
-  int st = insert_layer(s, shape, cfg, 0, layer_end(n, layers, 0), &rng, &bed_top, &ztop, &stretch);
-  if (st) {
-    osp_system_destroy(&s);
-    return st;
-  }
-  /* the stiffness for the fall of the first layer's top at most (the same for every seed), the
-   * time step for its actual fall */
-  double m = s->mass[0];
+  int n, layers, layer;
+  double box, area, d, m, stretch;
+  double bed_top, ztop;  /* the bed under the last layer, the last layer's top */
+  double t_layer, t_fall;/* insertion of the last layer, its fall time */
+  double pe_init;        /* the bodies' potential energies at their insertion */
+  double ke_thr, land_thr, quench_thr, f_eq, t_eq;
+  /* simulated time: t_base at step step_base, dt constant since (quench and dt_adapt change it) */
+  double t_base;
+  long step_base, since_check;
+  int adapt, quench, stop;
+  adapt_dt adapt_state;
+  osp_fire fire;
+} pour_run;
+
+static double run_time(const pour_run *p)
+{
+  return p->t_base + (double)(p->s->step - p->step_base) * p->s->dt;
+}
+
+static void set_dt(pour_run *p, double dt)
+{
+  if (dt == p->s->dt) return;
+  p->t_base = run_time(p);
+  p->step_base = p->s->step;
+  p->s->dt = dt;
+}
+
+/* The system, its first layer, the stiffness for the fall of the first layer's top at most
+ * (the same for every seed), the time step for its actual fall, and the simulation. */
+static int pour_setup(pour_run *p, const osp_params *par_in)
+{
+  const osp_pour_config *cfg = p->cfg;
+  const osp_shape *shape = p->shape;
+  osp_pour_result *res = p->res;
+  p->par = *par_in;
+  p->d = shape->d_bounding;
+  p->box = box_side(shape, par_in, cfg);
+  p->area = floor_area(par_in, p->box);
+  double s0 = cfg->stiffness > 0 ? cfg->stiffness : cfg->stiffness_min;
+  p->par.E = par_in->E * s0;
+  OSP_TRY(osp_system_create(&p->s, shape, p->n, p->box, p->box, &p->par));
+  osp_system *s = p->s;
+  p->layers = rain_layers(cfg, shape, p->area, p->n);
+  osp_rng_seed(&p->rng, cfg->seed);
+  p->stretch = 1.0;
+  OSP_TRY(insert_layer(s, shape, cfg, 0, layer_end(p->n, p->layers, 0), &p->rng, &p->bed_top,
+                       &p->ztop, &p->stretch));
+  const osp_params *par = &p->par;
+  p->m = s->mass[0];
   double z_most = s->bound_r + 2.0 * s->rmax +
-                  stretch * osp_insert_height(s, s->nbody, shape->volume, cfg->phi_column) +
+                  p->stretch * osp_insert_height(s, s->nbody, shape->volume, cfg->phi_column) +
                   s->bound_r;
-  double v_most = par.v_impact > 0 ? par.v_impact : sqrt(2.0 * par.g * z_most);
-  double v = par.v_impact > 0 ? par.v_impact : sqrt(2.0 * par.g * ztop);
+  double v_most = par->v_impact > 0 ? par->v_impact : sqrt(2.0 * par->g * z_most);
+  double v = par->v_impact > 0 ? par->v_impact : sqrt(2.0 * par->g * p->ztop);
   if (!(v > 0)) v = 1.0;
   if (!(v_most > 0)) v_most = 1.0;
-  choose_stiffness(shape, par_in, cfg, s->hertz.alpha, n, area, v_most, res);
+  choose_stiffness(shape, par_in, cfg, s->hertz.alpha, p->n, p->area, v_most, res);
   if (res->stiffness != s0) {
     s->par.E = par_in->E * res->stiffness;
-    st = osp_hertz_init(&s->hertz, s->par.E, s->par.nu, s->par.e);
-    if (st) {
-      osp_system_destroy(&s);
-      return st;
-    }
+    OSP_TRY(osp_hertz_init(&s->hertz, s->par.E, s->par.nu, s->par.e));
   }
-  res->t_contact = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, s->hertz.E_star, v);
-  s->dt = par.dt > 0 ? par.dt : res->t_contact / par.dt_frac;
+  res->t_contact = osp_hertz_contact_time(0.5 * p->m, 0.5 * s->rmax, s->hertz.E_star, v);
+  s->dt = par->dt > 0 ? par->dt : res->t_contact / par->dt_frac;
   res->dt = s->dt;
-  const int adapt = cfg->dt_adapt && !(par.dt > 0);
+  p->adapt = cfg->dt_adapt && !(par->dt > 0);
   const double dt_cap = fmax(s->dt, res->t_contact / cfg->fire_tc_frac);
   res->dt_min = res->dt_max = s->dt;
-  adapt_dt adapt_state;
-  adapt_init(&adapt_state, s, s->mass[0], par.dt_frac, dt_cap);
-  if (cfg->on_start && (st = cfg->on_start(cfg->on_start_ctx, s)) != 0) {
-    osp_system_destroy(&s);
-    return st;
+  adapt_init(&p->adapt_state, s, s->mass[0], par->dt_frac, dt_cap);
+  if (cfg->on_start) OSP_TRY(cfg->on_start(cfg->on_start_ctx, s));
+  p->pe_init = potential_energy(s);
+  OSP_TRY(osp_sim_create(&p->sim, s));
+  p->t_fall = par->g > 0 ? sqrt(2.0 * (p->ztop - p->bed_top) / par->g) : 0.0;
+  const double mgd = p->m * par->g * p->d;
+  p->ke_thr = cfg->ke_threshold * mgd;
+  p->land_thr = cfg->land_ke * mgd;
+  p->quench_thr = cfg->quench_ke * mgd;
+  p->f_eq = cfg->quench_force * p->m * par->g;
+  p->t_eq = p->f_eq * p->d;
+  p->stop = OSP_STOP_TIME;
+  return OSP_OK;
+}
+
+/* Steps up to the next look: every fire_every steps in the quench or with dt_adapt (the step
+ * re-chosen), else to the next check. */
+static int pour_steps(pour_run *p)
+{
+  const osp_pour_config *cfg = p->cfg;
+  long chunk = p->quench || p->adapt ? cfg->fire_every : cfg->check_every - p->since_check;
+  if (chunk > cfg->check_every - p->since_check) chunk = cfg->check_every - p->since_check;
+  OSP_TRY(osp_sim_run(p->sim, chunk));
+  p->since_check += chunk;
+  if (p->quench) {
+    set_dt(p, osp_fire_look(&p->fire, p->s));
+    p->res->quench_steps += chunk;
+  } else if (p->adapt) {
+    set_dt(p, adapt_next(&p->adapt_state, p->s, run_time(p), cfg->fire_every));
   }
-  double pe_init = potential_energy(s); /* the bodies' potential energies at their insertion */
-  osp_sim *sim = NULL;
-  st = osp_sim_create(&sim, s);
-  if (st) {
-    osp_system_destroy(&s);
-    return st;
-  }
-  double t_layer = 0.0; /* insertion time of the last layer */
-  double t_fall = par.g > 0 ? sqrt(2.0 * (ztop - bed_top) / par.g) : 0.0;
-  double ke_thr = cfg->ke_threshold * m * par.g * d, land_thr = cfg->land_ke * m * par.g * d;
-  int layer = 0;
-  double t0 = osp_wtime();
-  int stop = OSP_STOP_TIME;
-  long last_steps = 0;
-  double last_wall = t0;
-  /* simulated time: t_base at step step_base, dt constant since (the quench changes it) */
-  double t_base = 0.0;
-  long step_base = 0;
-  int quench = 0;
-  osp_fire fire;
-  long since_check = 0;
-  const double f_eq = cfg->quench_force * m * par.g, t_eq = f_eq * d;
-  const double quench_thr = cfg->quench_ke * m * par.g * d;
-  for (;;) {
-    long chunk = quench || adapt ? cfg->fire_every : cfg->check_every - since_check;
-    if (chunk > cfg->check_every - since_check) chunk = cfg->check_every - since_check;
-    st = osp_sim_run(sim, chunk);
-    if (st) break;
-    since_check += chunk;
-    if (quench) {
-      double dt_new = osp_fire_look(&fire, s);
-      if (dt_new != s->dt) {
-        t_base += (double)(s->step - step_base) * s->dt;
-        step_base = s->step;
-        s->dt = dt_new;
-      }
-      res->quench_steps += chunk;
-    } else if (adapt) {
-      double dt_new = adapt_next(&adapt_state, s, t_base + (double)(s->step - step_base) * s->dt,
-                                 cfg->fire_every);
-      if (dt_new != s->dt) {
-        t_base += (double)(s->step - step_base) * s->dt;
-        step_base = s->step;
-        s->dt = dt_new;
-      }
+  p->res->dt_min = fmin(p->res->dt_min, p->s->dt);
+  p->res->dt_max = fmax(p->res->dt_max, p->s->dt);
+  return OSP_OK;
+}
+
+/* The health check: overlaps, and no more kinetic energy than the falls have released. */
+static int pour_health(pour_run *p, double *ke, double *pe)
+{
+  double deepest = 0.0;
+  int st = osp_sim_check_overlap(p->sim, p->cfg->max_overlap, &deepest);
+  p->res->overlap_seen = fmax(p->res->overlap_seen, deepest);
+  *ke = osp_system_kinetic_energy(p->s);
+  *pe = potential_energy(p->s);
+  if (!st && *ke > 1.5 * (p->pe_init - *pe) + 1e-3 * p->pe_init)
+    st = OSP_ERROR(OSP_EUNSTABLE,
+                   "kinetic energy %.3g J exceeds the energy released by falling at step "
+                   "%lld: the simulation is unstable",
+                   *ke, (long long)p->s->step);
+  return st;
+}
+
+/* The bed has landed (or had t_max to): the next layer above it, in a new simulation of more
+ * bodies. */
+static int pour_next_layer(pour_run *p, double t, double pe)
+{
+  add_timers(p->res, p->sim);
+  p->s = osp_sim_release(&p->sim);
+  p->layer++;
+  OSP_TRY(insert_layer(p->s, p->shape, p->cfg, layer_end(p->n, p->layers, p->layer - 1),
+                       layer_end(p->n, p->layers, p->layer), &p->rng, &p->bed_top, &p->ztop,
+                       &p->stretch));
+  OSP_TRY(osp_sim_create(&p->sim, p->s));
+  p->pe_init += potential_energy(p->s) - pe;
+  p->t_layer = t;
+  p->t_fall = p->par.g > 0 ? sqrt(2.0 * (p->ztop - p->bed_top) / p->par.g) : 0.0;
+  return OSP_OK;
+}
+
+/* After the last layer's fall: 1 when the bed is at rest (by the quench's force, torque and
+ * kinetic-energy rule, or by the kinetic energy without it); the quench begins once the
+ * impacts are over. */
+static int pour_at_rest(pour_run *p, double t, double kep)
+{
+  const osp_pour_config *cfg = p->cfg;
+  if (p->quench) {
+    double fmax_b, tmax_b;
+    osp_system_max_load(p->s, &fmax_b, &tmax_b);
+    if (fmax_b < p->f_eq && tmax_b < p->t_eq && osp_system_max_kinetic_energy(p->s) < p->ke_thr) {
+      p->stop = OSP_STOP_EQUILIBRIUM;
+      return 1;
     }
-    res->dt_min = fmin(res->dt_min, s->dt);
-    res->dt_max = fmax(res->dt_max, s->dt);
-    if (since_check < cfg->check_every) continue;
-    since_check = 0;
-    double deepest = 0.0;
-    st = osp_sim_check_overlap(sim, cfg->max_overlap, &deepest);
-    res->overlap_seen = fmax(res->overlap_seen, deepest);
-    double t = t_base + (double)(s->step - step_base) * s->dt;
-    double ke = osp_system_kinetic_energy(s);
-    double pe = potential_energy(s);
-    if (!st && ke > 1.5 * (pe_init - pe) + 1e-3 * pe_init)
-      st = OSP_ERROR(OSP_EUNSTABLE,
-                     "kinetic energy %.3g J exceeds the energy released by falling at step "
-                     "%lld: the simulation is unstable",
-                     ke, (long long)s->step);
-    if (st) break;
-    double kep = ke / s->nbody;
+  } else if (kep < p->ke_thr) {
+    p->stop = OSP_STOP_KINETIC;
+    return 1;
+  } else if (cfg->quench && kep < p->quench_thr) {
+    p->quench = 1;
+    osp_fire_init(&p->fire, p->s->dt,
+                  fmax(1.0, p->res->t_contact / cfg->fire_tc_frac / p->s->dt));
+    p->res->t_quench = t;
+  }
+  return 0;
+}
+
+/* Step to the end: every check_every steps the health check, the progress report, then the
+ * next layer once the bed has landed, or after the last layer the end rules and t_max. */
+static int pour_loop(pour_run *p)
+{
+  const osp_pour_config *cfg = p->cfg;
+  long last_steps = 0;
+  double last_wall = osp_wtime();
+  for (;;) {
+    OSP_TRY(pour_steps(p));
+    if (p->since_check < cfg->check_every) continue;
+    p->since_check = 0;
+    double ke, pe;
+    OSP_TRY(pour_health(p, &ke, &pe));
+    double t = run_time(p), kep = ke / p->s->nbody;
     if (cfg->progress) {
       double now = osp_wtime();
-      cfg->progress(cfg->progress_ctx, t, kep, bed_height(s),
-                    (s->step - last_steps) / fmax(now - last_wall, 1e-9));
-      last_steps = s->step;
+      cfg->progress(cfg->progress_ctx, t, kep, bed_height(p->s),
+                    (p->s->step - last_steps) / fmax(now - last_wall, 1e-9));
+      last_steps = p->s->step;
       last_wall = now;
     }
-    int fallen = t > t_layer + t_fall;
-    if (layer + 1 < layers && fallen && (kep < land_thr || t >= t_layer + cfg->t_max)) {
-      /* the bed has landed (or had t_max to): the next layer above it, in a new simulation of
-       * more bodies */
-      add_timers(res, sim);
-      s = osp_sim_release(&sim);
-      layer++;
-      st = insert_layer(s, shape, cfg, layer_end(n, layers, layer - 1), layer_end(n, layers, layer),
-                        &rng, &bed_top, &ztop, &stretch);
-      if (!st) st = osp_sim_create(&sim, s);
-      if (st) {
-        osp_system_destroy(&s);
-        return st;
-      }
-      pe_init += potential_energy(s) - pe;
-      t_layer = t;
-      t_fall = par.g > 0 ? sqrt(2.0 * (ztop - bed_top) / par.g) : 0.0;
+    int fallen = t > p->t_layer + p->t_fall, last = p->layer + 1 == p->layers;
+    if (!last && fallen && (kep < p->land_thr || t >= p->t_layer + cfg->t_max)) {
+      OSP_TRY(pour_next_layer(p, t, pe));
       continue;
     }
-    if (layer + 1 == layers && fallen) {
-      if (quench) {
-        double fmax_b, tmax_b;
-        osp_system_max_load(s, &fmax_b, &tmax_b);
-        if (fmax_b < f_eq && tmax_b < t_eq && osp_system_max_kinetic_energy(s) < ke_thr) {
-          stop = OSP_STOP_EQUILIBRIUM;
-          break;
-        }
-      } else if (kep < ke_thr) {
-        stop = OSP_STOP_KINETIC;
-        break;
-      } else if (cfg->quench && kep < quench_thr) {
-        /* the impacts are over: the quench takes the bed to rest */
-        quench = 1;
-        osp_fire_init(&fire, s->dt, fmax(1.0, res->t_contact / cfg->fire_tc_frac / s->dt));
-        res->t_quench = t;
-      }
-    }
-    if (layer + 1 == layers && t >= t_layer + cfg->t_max) break;
+    if (last && fallen && pour_at_rest(p, t, kep)) return OSP_OK;
+    if (last && t >= p->t_layer + cfg->t_max) return OSP_OK;
   }
-  res->sim_time = t_base + (double)(s->step - step_base) * s->dt;
-  if (quench) {
-    res->fire_looks = fire.looks;
-    res->fire_stops = fire.stops;
-  }
-  double t1 = osp_wtime();
-  if (st) {
-    osp_sim_destroy(&sim);
-    return st;
-  }
-  add_timers(res, sim);
+}
+
+/* The result of a finished pour, and phi measured. */
+static int pour_finish(pour_run *p, double t0, double t1)
+{
+  osp_pour_result *res = p->res;
+  const osp_system *s = p->s;
+  add_timers(res, p->sim);
   res->particles = s->nbody;
   res->spheres = s->nsph;
-  res->layers = layers;
-  res->column_stretch = stretch;
-  res->box = box;
-  res->t_fall = t_layer + t_fall;
+  res->layers = p->layers;
+  res->column_stretch = p->stretch;
+  res->box = p->box;
+  res->t_fall = p->t_layer + p->t_fall;
   res->alpha = s->hertz.alpha;
-  res->ke_threshold = ke_thr;
+  res->ke_threshold = p->ke_thr;
   res->steps = s->step;
-  res->stop = stop;
-  res->settled = stop != OSP_STOP_TIME;
+  res->stop = p->stop;
+  res->settled = p->stop != OSP_STOP_TIME;
   res->ke_per_particle = osp_system_kinetic_energy(s) / s->nbody;
   res->step_seconds = t1 - t0;
   res->sphere_steps_per_second = (double)s->nsph * s->step / fmax(t1 - t0, 1e-9);
-  st = osp_phi_measure(s, shape->volume, d, cfg->phi_points, &res->phi);
+  int st = osp_phi_measure(s, p->shape->volume, p->d, p->cfg->phi_points, &res->phi);
   res->phi_measured = st == OSP_OK;
+  return st;
+}
+
+int osp_pour_run(const osp_shape *shape, const osp_params *par_in, const osp_pour_config *cfg,
+                 osp_pour_result *res, osp_sim **keep)
+{
+  double wall0 = osp_wtime();
+  memset(res, 0, sizeof *res);
+  if (keep) *keep = NULL;
+  pour_run p;
+  memset(&p, 0, sizeof p);
+  p.shape = shape;
+  p.cfg = cfg;
+  p.res = res;
+  p.n = osp_pour_particles(shape, par_in, cfg);
+  if (p.n < 1) return OSP_ERROR(OSP_ERANGE, "need at least one particle");
+  OSP_TRY(check_config(cfg));
+  int st = pour_setup(&p, par_in);
+  double t0 = osp_wtime();
+  if (!st) st = pour_loop(&p);
+  if (p.s) res->sim_time = run_time(&p);
+  if (p.quench) {
+    res->fire_looks = p.fire.looks;
+    res->fire_stops = p.fire.stops;
+  }
+  double t1 = osp_wtime();
+  if (st) {
+    if (p.sim) osp_sim_destroy(&p.sim);
+    else osp_system_destroy(&p.s);
+    return st;
+  }
+  st = pour_finish(&p, t0, t1);
   res->wall_seconds = osp_wtime() - wall0;
-  if (keep) *keep = sim; /* handed over even when the bed was too thin to measure */
-  else osp_sim_destroy(&sim);
+  if (keep) *keep = p.sim; /* handed over even when the bed was too thin to measure */
+  else osp_sim_destroy(&p.sim);
   return st;
 }
 

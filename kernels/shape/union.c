@@ -74,7 +74,6 @@
 #define DEPTH_MAX 60
 #define PANELS_MAX 4096 /* bisections of one piece before the rest is accepted as it is */
 #define TWO_PI (2.0 * OSP_PI)
-#define NRES 15 /* per-sphere results: V, F[3], S[9], quadrature and rounding error */
 
 /* ---------------------------------------------------------------------------------------- */
 /* Gauss–Legendre rule on [-1, 1] (Newton on the three-term recurrence) */
@@ -400,24 +399,33 @@ static void axis_candidate(int k, double *p)
   p[2] = z;
 }
 
-/* Exposed-surface moments of sphere i.  Fills T (local→global done), returns the
- * contribution to volume/first/second via out arrays; returns 0 or -1 (no memory). */
-static int sphere_contrib(int i, int n, const double (*c)[3], const double *r, const gl_rule *g,
-                          double tol_i, int max_depth, int fixed_axis, scratch *sc, double *vol,
-                          double *first, double *second, double *err, double *err_round)
-{
-  double ri = r[i];
-  const double *ci = c[i];
-  *vol = 0;
-  *err = 0;
-  *err_round = 0;
-  memset(first, 0, 3 * sizeof *first);
-  memset(second, 0, 9 * sizeof *second);
-  if (!(ri > 0)) return 0;
+/* The spheres of one union computation (centres about the working origin) and the settings
+ * of its quadrature: the inputs every sphere's contribution shares. */
+typedef struct union_in {
+  int n;
+  const double (*c)[3];
+  const double *r;
+  const gl_rule *g;
+  double tol_i; /* quadrature tolerance of one sphere, volume units */
+  int max_depth;
+  int fixed_axis; /* 1: polar axis z for every sphere (tests) */
+} union_in;
 
-  /* caps */
+/* What one sphere adds to the union: its exposed surface's share of V, ∫x, ∫xx, and the
+ * quadrature and rounding error bounds (volume units). */
+typedef struct sphere_out {
+  double vol, first[3], second[9], err, err_round;
+} sphere_out;
+
+/* Caps that the other spheres cut from sphere i, into caps[]; returns their number, or -1
+ * when sphere i is buried in another one (nothing of it is exposed). */
+static int sphere_caps(const union_in *in, int i, cap *caps)
+{
+  const double (*c)[3] = in->c;
+  const double *r = in->r, *ci = c[i];
+  double ri = r[i];
   int m = 0;
-  for (int j = 0; j < n; j++) {
+  for (int j = 0; j < in->n; j++) {
     if (j == i || !(r[j] > 0)) continue;
     double dv[3] = {c[j][0] - ci[0], c[j][1] - ci[1], c[j][2] - ci[2]};
     double d = osp_norm3(dv);
@@ -425,243 +433,293 @@ static int sphere_contrib(int i, int n, const double (*c)[3], const double *r, c
     if (d >= ri + rj) continue; /* apart or touching from outside */
     if (d + ri <= rj) {         /* i inside j */
       if (d + rj <= ri) {       /* identical: keep the lower index */
-        if (j < i) return 0;
+        if (j < i) return -1;
         continue;
       }
-      return 0;
+      return -1;
     }
     if (d + rj <= ri) continue; /* j inside i: no cap */
-    cap *q = &sc->caps[m++];
+    cap *q = &caps[m++];
     for (int k = 0; k < 3; k++)
       q->u[k] = dv[k] / d;
     q->beta = osp_triangle_angle(ri, d, rj);
   }
+  return m;
+}
 
-  /* drop caps contained in another cap (of identical caps the first is kept) */
-  {
-    for (int k = 0; k < m; k++) {
-      sc->drop[k] = 0;
-      for (int j = 0; j < m; j++) {
-        if (j == k) continue;
-        double gam = osp_angle3(sc->caps[j].u, sc->caps[k].u);
-        if (gam + sc->caps[k].beta <= sc->caps[j].beta) {
-          int mutual = gam + sc->caps[j].beta <= sc->caps[k].beta;
-          if (mutual && j > k) continue;
-          sc->drop[k] = 1;
-          break;
-        }
-      }
-    }
-    int keep = 0;
-    for (int k = 0; k < m; k++)
-      if (!sc->drop[k]) sc->caps[keep++] = sc->caps[k];
-    m = keep;
-  }
-
-  double T[NMOM];
-  memset(T, 0, sizeof T);
-  double E[3][3]; /* rows: local axes in the global frame */
-  double cn = osp_norm3(ci);
-  double wscale = ri * ri * (ri + 2.0 * cn) / 3.0;
-
-  if (m == 0) {
-    /* a whole sphere, analytic */
-    T[0] = 4.0 * OSP_PI;
-    T[4] = T[7] = T[9] = 4.0 * OSP_PI / 3.0;
-    memset(E, 0, sizeof E);
-    E[0][0] = E[1][1] = E[2][2] = 1;
-  } else {
-    /* polar axis far from every cap boundary (and from the antipode) */
-    double best = -1, p[3] = {0, 0, 1};
-    for (int k = 0; k < (fixed_axis ? 0 : NAXES); k++) {
-      double a[3], score = 1e300;
-      axis_candidate(k, a);
-      for (int j = 0; j < m && score > best; j++) {
-        double gam = osp_angle3(a, sc->caps[j].u), b = sc->caps[j].beta;
-        double d1 = fabs(gam - b), d2 = fabs(OSP_PI - gam - b);
-        if (d1 < score) score = d1;
-        if (d2 < score) score = d2;
-      }
-      if (score > best) {
-        best = score;
-        memcpy(p, a, sizeof a);
-      }
-    }
-    /* local frame e1, e2, e3 = p */
-    double t[3] = {1, 0, 0};
-    if (fabs(p[0]) > 0.6) {
-      t[0] = 0;
-      t[1] = 1;
-    }
-    double pt = osp_dot3(t, p);
-    for (int k = 0; k < 3; k++)
-      t[k] -= pt * p[k];
-    double tn = osp_norm3(t);
-    for (int k = 0; k < 3; k++)
-      E[0][k] = t[k] / tn;
-    osp_cross3(p, E[0], E[1]);
-    memcpy(E[2], p, sizeof p);
-
+/* Drop caps contained in another cap (of identical caps the first is kept); drop[] is m
+ * ints of scratch.  Returns the number kept, at the front of caps[] in their order. */
+static int drop_nested_caps(cap *caps, int m, int *drop)
+{
+  for (int k = 0; k < m; k++) {
+    drop[k] = 0;
     for (int j = 0; j < m; j++) {
-      cap *q = &sc->caps[j];
-      double x = osp_dot3(q->u, E[0]), y = osp_dot3(q->u, E[1]), z = osp_dot3(q->u, E[2]);
-      double rho = hypot(x, y);
-      q->alpha = atan2(rho, z);
-      if (rho > 0) {
-        q->cphi = x / rho;
-        q->sphi = y / rho;
-      } else {
-        q->cphi = 1;
-        q->sphi = 0;
+      if (j == k) continue;
+      double gam = osp_angle3(caps[j].u, caps[k].u);
+      if (gam + caps[k].beta <= caps[j].beta) {
+        int mutual = gam + caps[j].beta <= caps[k].beta;
+        if (mutual && j > k) continue;
+        drop[k] = 1;
+        break;
       }
-      q->phi0 = atan2(q->sphi, q->cphi);
-      double A = 0.5 * (q->beta - q->alpha), B = 0.5 * (q->beta + q->alpha);
-      q->sA = sin(A);
-      q->cA = cos(A);
-      q->sB = sin(B);
-      q->cB = cos(B);
-    }
-
-    /* breakpoints */
-    size_t nb = 0;
-    if (push_bp(sc, &nb, 0.0) || push_bp(sc, &nb, OSP_PI)) return -1;
-    for (int j = 0; j < m; j++) {
-      const cap *q = &sc->caps[j];
-      double al = q->alpha, be = q->beta, sal = sin(al);
-      double tops[2] = {fabs(al - be), fmin(al + be, TWO_PI - al - be)};
-      for (int s = 0; s < 2; s++) {
-        double th = tops[s];
-        if (sal > 1e-9) {
-          /* the touching point lies on the meridian of the cap axis or its opposite */
-          double ph_c = q->cphi, ph_s = q->sphi;
-          int opposite = (s == 0) ? (be > al) : (al + be > OSP_PI);
-          if (opposite) {
-            ph_c = -ph_c;
-            ph_s = -ph_s;
-          }
-          double v[3];
-          for (int k = 0; k < 3; k++)
-            v[k] = sin(th) * (ph_c * E[0][k] + ph_s * E[1][k]) + cos(th) * E[2][k];
-          if (buried_point(sc->caps, m, v, j, -1)) continue;
-        }
-        if (push_bp(sc, &nb, th)) return -1;
-      }
-    }
-    for (int j = 0; j < m; j++) {
-      for (int k = j + 1; k < m; k++) {
-        const cap *a = &sc->caps[j], *b = &sc->caps[k];
-        double gam = osp_angle3(a->u, b->u);
-        if (gam < 1e-12 || gam > OSP_PI - 1e-12) continue; /* coaxial circles */
-        if (gam < fabs(a->beta - b->beta) - 1e-14 || gam > a->beta + b->beta + 1e-14 ||
-            a->beta + b->beta + gam > TWO_PI + 1e-14)
-          continue;
-        double sg = sin(gam), cg = cos(gam);
-        double cosA = (cos(b->beta) - cos(a->beta) * cg) / (sin(a->beta) * sg);
-        if (cosA > 1) cosA = 1;
-        if (cosA < -1) cosA = -1;
-        double sinA = sqrt(fmax(0.0, 1.0 - cosA * cosA));
-        double tv[3], bv[3];
-        for (int l = 0; l < 3; l++)
-          tv[l] = (b->u[l] - cg * a->u[l]) / sg;
-        osp_cross3(a->u, tv, bv);
-        for (int sgn = -1; sgn <= 1; sgn += 2) {
-          double v[3];
-          for (int l = 0; l < 3; l++)
-            v[l] = cos(a->beta) * a->u[l] + sin(a->beta) * (cosA * tv[l] + sgn * sinA * bv[l]);
-          if (buried_point(sc->caps, m, v, j, k)) continue;
-          double z = osp_dot3(v, E[2]), x = osp_dot3(v, E[0]), y = osp_dot3(v, E[1]);
-          if (push_bp(sc, &nb, atan2(hypot(x, y), z))) return -1;
-        }
-      }
-    }
-    qsort(sc->bp, nb, sizeof *sc->bp, cmp_double);
-
-    piece_ctx pc = {.caps = sc->act, .m = 0, .g = g, .sc = sc};
-    for (size_t k = 0; k + 1 < nb; k++) {
-      double a = sc->bp[k], b = sc->bp[k + 1];
-      if (a < 0) a = 0;
-      if (b > OSP_PI) b = OSP_PI;
-      if (!(b - a > 4.0 * DBL_EPSILON)) continue;
-      /* caps whose own latitude range [lo, hi] misses the piece cover whole circles in it
-       * (the piece is buried: skip) or nothing (leave them out); decided from each cap's
-       * geometry, not from the pruned breakpoints, so this is exact */
-      int full = 0, na = 0;
-      for (int j = 0; j < m && !full; j++) {
-        const cap *q = &sc->caps[j];
-        double lo = fabs(q->alpha - q->beta),
-               hi = fmin(q->alpha + q->beta, TWO_PI - q->alpha - q->beta);
-        if (b <= lo) {
-          if (q->beta > q->alpha) full = 1; /* the cap holds the north pole */
-        } else if (a >= hi) {
-          if (q->alpha + q->beta > OSP_PI) full = 1; /* ... the south pole */
-        } else
-          sc->act[na++] = *q;
-      }
-      if (full) continue;
-      pc.m = na;
-      pc.mid = 0.5 * (a + b);
-      pc.hw = 0.5 * (b - a);
-      *err += integrate_piece(&pc, tol_i * (b - a) / OSP_PI, wscale, max_depth, T, err_round);
-      sc->pieces++;
     }
   }
+  int keep = 0;
+  for (int k = 0; k < m; k++)
+    if (!drop[k]) caps[keep++] = caps[k];
+  return keep;
+}
 
-  /* local tensors -> global */
-  double T1[3], T2[3][3], T3[3][3][3];
-  {
-    const double *l1 = &T[1];
-    double l2[3][3] = {{T[4], T[5], T[6]}, {T[5], T[7], T[8]}, {T[6], T[8], T[9]}};
-    double l3[3][3][3];
-    /* symmetric index map for the 10 third moments */
-    static const int idx3[3][3][3] = {{{10, 11, 12}, {11, 13, 14}, {12, 14, 15}},
-                                      {{11, 13, 14}, {13, 16, 17}, {14, 17, 18}},
-                                      {{12, 14, 15}, {14, 17, 18}, {15, 18, 19}}};
-    for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++)
-        for (int d = 0; d < 3; d++)
-          l3[a][b][d] = T[idx3[a][b][d]];
-    for (int a = 0; a < 3; a++) {
-      T1[a] = 0;
-      for (int k = 0; k < 3; k++)
-        T1[a] += E[k][a] * l1[k];
+/* Polar axis p far from every cap boundary (and from the antipode): the candidate whose
+ * smallest angular distance to a boundary is largest; z when fixed_axis is set. */
+static void choose_axis(const cap *caps, int m, int fixed_axis, double p[3])
+{
+  double best = -1;
+  p[0] = 0;
+  p[1] = 0;
+  p[2] = 1;
+  for (int k = 0; k < (fixed_axis ? 0 : NAXES); k++) {
+    double a[3], score = 1e300;
+    axis_candidate(k, a);
+    for (int j = 0; j < m && score > best; j++) {
+      double gam = osp_angle3(a, caps[j].u), b = caps[j].beta;
+      double d1 = fabs(gam - b), d2 = fabs(OSP_PI - gam - b);
+      if (d1 < score) score = d1;
+      if (d2 < score) score = d2;
     }
-    double tmp[3][3];
-    for (int a = 0; a < 3; a++)
-      for (int l = 0; l < 3; l++) {
-        tmp[a][l] = 0;
+    if (score > best) {
+      best = score;
+      memcpy(p, a, sizeof a);
+    }
+  }
+}
+
+/* Local frame with e3 = p: rows of E are e1, e2, e3 in the global frame. */
+static void local_frame(const double p[3], double E[3][3])
+{
+  double t[3] = {1, 0, 0};
+  if (fabs(p[0]) > 0.6) {
+    t[0] = 0;
+    t[1] = 1;
+  }
+  double pt = osp_dot3(t, p);
+  for (int k = 0; k < 3; k++)
+    t[k] -= pt * p[k];
+  double tn = osp_norm3(t);
+  for (int k = 0; k < 3; k++)
+    E[0][k] = t[k] / tn;
+  osp_cross3(p, E[0], E[1]);
+  memcpy(E[2], p, 3 * sizeof *p);
+}
+
+/* Each cap's axis in the local frame: polar angle α, azimuth φ0 (with its cos and sin), and
+ * the half-angle sines and cosines of the latitude-circle formulas. */
+static void caps_to_local(cap *caps, int m, const double E[3][3])
+{
+  for (int j = 0; j < m; j++) {
+    cap *q = &caps[j];
+    double x = osp_dot3(q->u, E[0]), y = osp_dot3(q->u, E[1]), z = osp_dot3(q->u, E[2]);
+    double rho = hypot(x, y);
+    q->alpha = atan2(rho, z);
+    if (rho > 0) {
+      q->cphi = x / rho;
+      q->sphi = y / rho;
+    } else {
+      q->cphi = 1;
+      q->sphi = 0;
+    }
+    q->phi0 = atan2(q->sphi, q->cphi);
+    double A = 0.5 * (q->beta - q->alpha), B = 0.5 * (q->beta + q->alpha);
+    q->sA = sin(A);
+    q->cA = cos(A);
+    q->sB = sin(B);
+    q->cB = cos(B);
+  }
+}
+
+/* Breakpoints where a cap boundary touches a latitude circle (|α - β| and
+ * min(α + β, 2π - α - β)), unless the touching point is buried in another cap.  Appends to
+ * sc->bp; returns 0 or -1 (no memory). */
+static int touch_breakpoints(scratch *sc, int m, const double E[3][3], size_t *nb)
+{
+  for (int j = 0; j < m; j++) {
+    const cap *q = &sc->caps[j];
+    double al = q->alpha, be = q->beta, sal = sin(al);
+    double tops[2] = {fabs(al - be), fmin(al + be, TWO_PI - al - be)};
+    for (int s = 0; s < 2; s++) {
+      double th = tops[s];
+      if (sal > 1e-9) {
+        /* the touching point lies on the meridian of the cap axis or its opposite */
+        double ph_c = q->cphi, ph_s = q->sphi;
+        int opposite = (s == 0) ? (be > al) : (al + be > OSP_PI);
+        if (opposite) {
+          ph_c = -ph_c;
+          ph_s = -ph_s;
+        }
+        double v[3];
         for (int k = 0; k < 3; k++)
-          tmp[a][l] += E[k][a] * l2[k][l];
+          v[k] = sin(th) * (ph_c * E[0][k] + ph_s * E[1][k]) + cos(th) * E[2][k];
+        if (buried_point(sc->caps, m, v, j, -1)) continue;
       }
-    for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++) {
-        T2[a][b] = 0;
-        for (int l = 0; l < 3; l++)
-          T2[a][b] += tmp[a][l] * E[l][b];
-      }
-    double t1[3][3][3], t2[3][3][3];
-    for (int a = 0; a < 3; a++)
-      for (int l = 0; l < 3; l++)
-        for (int q = 0; q < 3; q++) {
-          t1[a][l][q] = 0;
-          for (int k = 0; k < 3; k++)
-            t1[a][l][q] += E[k][a] * l3[k][l][q];
-        }
-    for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++)
-        for (int q = 0; q < 3; q++) {
-          t2[a][b][q] = 0;
-          for (int l = 0; l < 3; l++)
-            t2[a][b][q] += E[l][b] * t1[a][l][q];
-        }
-    for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++)
-        for (int d = 0; d < 3; d++) {
-          T3[a][b][d] = 0;
-          for (int q = 0; q < 3; q++)
-            T3[a][b][d] += E[q][d] * t2[a][b][q];
-        }
+      if (push_bp(sc, nb, th)) return -1;
+    }
   }
-  double T0 = T[0];
+  return 0;
+}
+
+/* Breakpoints at the polar angles of the intersection points of two cap boundaries (kinks),
+ * unless the point is buried in a third cap.  Appends to sc->bp; returns 0 or -1. */
+static int crossing_breakpoints(scratch *sc, int m, const double E[3][3], size_t *nb)
+{
+  for (int j = 0; j < m; j++) {
+    for (int k = j + 1; k < m; k++) {
+      const cap *a = &sc->caps[j], *b = &sc->caps[k];
+      double gam = osp_angle3(a->u, b->u);
+      if (gam < 1e-12 || gam > OSP_PI - 1e-12) continue; /* coaxial circles */
+      if (gam < fabs(a->beta - b->beta) - 1e-14 || gam > a->beta + b->beta + 1e-14 ||
+          a->beta + b->beta + gam > TWO_PI + 1e-14)
+        continue;
+      double sg = sin(gam), cg = cos(gam);
+      double cosA = (cos(b->beta) - cos(a->beta) * cg) / (sin(a->beta) * sg);
+      if (cosA > 1) cosA = 1;
+      if (cosA < -1) cosA = -1;
+      double sinA = sqrt(fmax(0.0, 1.0 - cosA * cosA));
+      double tv[3], bv[3];
+      for (int l = 0; l < 3; l++)
+        tv[l] = (b->u[l] - cg * a->u[l]) / sg;
+      osp_cross3(a->u, tv, bv);
+      for (int sgn = -1; sgn <= 1; sgn += 2) {
+        double v[3];
+        for (int l = 0; l < 3; l++)
+          v[l] = cos(a->beta) * a->u[l] + sin(a->beta) * (cosA * tv[l] + sgn * sinA * bv[l]);
+        if (buried_point(sc->caps, m, v, j, k)) continue;
+        double z = osp_dot3(v, E[2]), x = osp_dot3(v, E[0]), y = osp_dot3(v, E[1]);
+        if (push_bp(sc, nb, atan2(hypot(x, y), z))) return -1;
+      }
+    }
+  }
+  return 0;
+}
+
+/* Integrate the exposed moments over the θ-pieces between consecutive breakpoints
+ * sc->bp[0..nb), adding into T (local frame) and into out->err, out->err_round. */
+static void integrate_pieces(const union_in *in, scratch *sc, int m, size_t nb, double wscale,
+                             double *T, sphere_out *out)
+{
+  piece_ctx pc = {.caps = sc->act, .m = 0, .g = in->g, .sc = sc};
+  for (size_t k = 0; k + 1 < nb; k++) {
+    double a = sc->bp[k], b = sc->bp[k + 1];
+    if (a < 0) a = 0;
+    if (b > OSP_PI) b = OSP_PI;
+    if (!(b - a > 4.0 * DBL_EPSILON)) continue;
+    /* caps whose own latitude range [lo, hi] misses the piece cover whole circles in it
+     * (the piece is buried: skip) or nothing (leave them out); decided from each cap's
+     * geometry, not from the pruned breakpoints, so this is exact */
+    int full = 0, na = 0;
+    for (int j = 0; j < m && !full; j++) {
+      const cap *q = &sc->caps[j];
+      double lo = fabs(q->alpha - q->beta),
+             hi = fmin(q->alpha + q->beta, TWO_PI - q->alpha - q->beta);
+      if (b <= lo) {
+        if (q->beta > q->alpha) full = 1; /* the cap holds the north pole */
+      } else if (a >= hi) {
+        if (q->alpha + q->beta > OSP_PI) full = 1; /* ... the south pole */
+      } else
+        sc->act[na++] = *q;
+    }
+    if (full) continue;
+    pc.m = na;
+    pc.mid = 0.5 * (a + b);
+    pc.hw = 0.5 * (b - a);
+    out->err += integrate_piece(&pc, in->tol_i * (b - a) / OSP_PI, wscale, in->max_depth, T,
+                                &out->err_round);
+    sc->pieces++;
+  }
+}
+
+/* The exposed solid-angle moments T of a sphere with m > 0 caps (in sc->caps, global frame):
+ * choose the polar axis, express the caps in its frame E, collect and sort the breakpoints,
+ * integrate.  Returns 0 or -1 (no memory). */
+static int exposed_moments(const union_in *in, scratch *sc, int m, double wscale, double *T,
+                           double E[3][3], sphere_out *out)
+{
+  double p[3];
+  choose_axis(sc->caps, m, in->fixed_axis, p);
+  local_frame(p, E);
+  caps_to_local(sc->caps, m, (const double(*)[3])E);
+  size_t nb = 0;
+  if (push_bp(sc, &nb, 0.0) || push_bp(sc, &nb, OSP_PI)) return -1;
+  if (touch_breakpoints(sc, m, (const double(*)[3])E, &nb)) return -1;
+  if (crossing_breakpoints(sc, m, (const double(*)[3])E, &nb)) return -1;
+  qsort(sc->bp, nb, sizeof *sc->bp, cmp_double);
+  integrate_pieces(in, sc, m, nb, wscale, T, out);
+  return 0;
+}
+
+/* The local moments T (NMOM, the layout of latitude_moments) rotated to the global frame
+ * (rows of E: the local axes): T1_a, T2_ab, T3_abc. */
+static void moments_to_global(const double *T, const double E[3][3], double T1[3],
+                              double T2[3][3], double T3[3][3][3])
+{
+  const double *l1 = &T[1];
+  double l2[3][3] = {{T[4], T[5], T[6]}, {T[5], T[7], T[8]}, {T[6], T[8], T[9]}};
+  double l3[3][3][3];
+  /* symmetric index map for the 10 third moments */
+  static const int idx3[3][3][3] = {{{10, 11, 12}, {11, 13, 14}, {12, 14, 15}},
+                                    {{11, 13, 14}, {13, 16, 17}, {14, 17, 18}},
+                                    {{12, 14, 15}, {14, 17, 18}, {15, 18, 19}}};
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++)
+      for (int d = 0; d < 3; d++)
+        l3[a][b][d] = T[idx3[a][b][d]];
+  for (int a = 0; a < 3; a++) {
+    T1[a] = 0;
+    for (int k = 0; k < 3; k++)
+      T1[a] += E[k][a] * l1[k];
+  }
+  double tmp[3][3];
+  for (int a = 0; a < 3; a++)
+    for (int l = 0; l < 3; l++) {
+      tmp[a][l] = 0;
+      for (int k = 0; k < 3; k++)
+        tmp[a][l] += E[k][a] * l2[k][l];
+    }
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++) {
+      T2[a][b] = 0;
+      for (int l = 0; l < 3; l++)
+        T2[a][b] += tmp[a][l] * E[l][b];
+    }
+  double t1[3][3][3], t2[3][3][3];
+  for (int a = 0; a < 3; a++)
+    for (int l = 0; l < 3; l++)
+      for (int q = 0; q < 3; q++) {
+        t1[a][l][q] = 0;
+        for (int k = 0; k < 3; k++)
+          t1[a][l][q] += E[k][a] * l3[k][l][q];
+      }
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++)
+      for (int q = 0; q < 3; q++) {
+        t2[a][b][q] = 0;
+        for (int l = 0; l < 3; l++)
+          t2[a][b][q] += E[l][b] * t1[a][l][q];
+      }
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++)
+      for (int d = 0; d < 3; d++) {
+        T3[a][b][d] = 0;
+        for (int q = 0; q < 3; q++)
+          T3[a][b][d] += E[q][d] * t2[a][b][q];
+      }
+}
+
+/* Volume, first and second moments of the sphere (centre ci, radius ri) from the global
+ * solid-angle moments (the formulas of the file comment), into out. */
+static void sphere_volume_moments(double ri, const double *ci, double T0, const double T1[3],
+                                  const double T2[3][3], const double T3[3][3][3],
+                                  sphere_out *out)
+{
   double cT1 = osp_dot3(ci, T1);
   double T2c[3], T3c[3][3];
   for (int a = 0; a < 3; a++) {
@@ -670,16 +728,49 @@ static int sphere_contrib(int i, int n, const double (*c)[3], const double *r, c
       T3c[a][b] = osp_dot3(T3[a][b], ci);
   }
   double r2 = ri * ri;
-  *vol = r2 / 3.0 * (ri * T0 + cT1);
+  out->vol = r2 / 3.0 * (ri * T0 + cT1);
   for (int a = 0; a < 3; a++)
-    first[a] = r2 / 4.0 * (ci[a] * cT1 + ri * ci[a] * T0 + ri * T2c[a] + r2 * T1[a]);
+    out->first[a] = r2 / 4.0 * (ci[a] * cT1 + ri * ci[a] * T0 + ri * T2c[a] + r2 * T1[a]);
   for (int a = 0; a < 3; a++)
     for (int b = 0; b < 3; b++)
-      second[3 * a + b] = r2 / 5.0 *
-                          (ci[a] * ci[b] * (cT1 + ri * T0) + ri * ci[a] * (T2c[b] + ri * T1[b]) +
-                           ri * ci[b] * (T2c[a] + ri * T1[a]) + r2 * (T3c[a][b] + ri * T2[a][b]));
+      out->second[3 * a + b] =
+          r2 / 5.0 *
+          (ci[a] * ci[b] * (cT1 + ri * T0) + ri * ci[a] * (T2c[b] + ri * T1[b]) +
+           ri * ci[b] * (T2c[a] + ri * T1[a]) + r2 * (T3c[a][b] + ri * T2[a][b]));
+}
+
+/* What sphere i adds to the union (out; zero when it is buried or has radius 0): caps, the
+ * exposed solid-angle moments (analytic for a whole sphere), then volume and moments.
+ * Returns 0 or -1 (no memory). */
+static int sphere_contrib(const union_in *in, int i, scratch *sc, sphere_out *out)
+{
+  double ri = in->r[i];
+  const double *ci = in->c[i];
+  memset(out, 0, sizeof *out);
+  if (!(ri > 0)) return 0;
+  int m = sphere_caps(in, i, sc->caps);
+  if (m < 0) return 0; /* buried */
+  m = drop_nested_caps(sc->caps, m, sc->drop);
+
+  double T[NMOM];
+  memset(T, 0, sizeof T);
+  double E[3][3]; /* rows: local axes in the global frame */
+  double cn = osp_norm3(ci);
+  double wscale = ri * ri * (ri + 2.0 * cn) / 3.0;
+  if (m == 0) {
+    /* a whole sphere, analytic */
+    T[0] = 4.0 * OSP_PI;
+    T[4] = T[7] = T[9] = 4.0 * OSP_PI / 3.0;
+    memset(E, 0, sizeof E);
+    E[0][0] = E[1][1] = E[2][2] = 1;
+  } else if (exposed_moments(in, sc, m, wscale, T, E, out))
+    return -1;
+
+  double T1[3], T2[3][3], T3[3][3][3];
+  moments_to_global(T, (const double(*)[3])E, T1, T2, T3);
+  sphere_volume_moments(ri, ci, T[0], T1, (const double(*)[3])T2, (const double(*)[3][3])T3, out);
   /* rounding: every panel sum carries a few ulps of the full-sphere scale */
-  *err_round += 16.0 * DBL_EPSILON * 4.0 * OSP_PI * wscale;
+  out->err_round += 16.0 * DBL_EPSILON * 4.0 * OSP_PI * wscale;
   return 0;
 }
 
@@ -691,6 +782,182 @@ static double lens_volume(double r1, double r2, double d)
   if (d <= fabs(r1 - r2)) return 4.0 / 3.0 * OSP_PI * rmin * rmin * rmin;
   double t = r1 + r2 - d;
   return OSP_PI * t * t * (d * d + 2.0 * d * (r1 + r2) - 3.0 * (r1 - r2) * (r1 - r2)) / (12.0 * d);
+}
+
+/* The quadrature settings: opts (NULL or zero fields: the defaults), checked. */
+typedef struct union_cfg {
+  double rel_tol;
+  int order, max_depth, threads, fixed_axis;
+} union_cfg;
+
+static int union_config(const osp_union_opts *opts, union_cfg *cfg)
+{
+  cfg->rel_tol = 1e-10;
+  cfg->order = 12;
+  cfg->max_depth = 40;
+  cfg->threads = 0;
+  cfg->fixed_axis = 0;
+  if (opts) {
+    if (opts->rel_tol < 0 || !isfinite(opts->rel_tol))
+      return OSP_ERROR(OSP_EINVAL, "union moments: tolerance %g is not a non-negative number",
+                       opts->rel_tol);
+    if (opts->rel_tol > 0) cfg->rel_tol = opts->rel_tol;
+    if (opts->order) cfg->order = opts->order;
+    if (opts->max_depth) cfg->max_depth = opts->max_depth;
+    cfg->threads = opts->threads;
+    cfg->fixed_axis = opts->fixed_axis;
+  }
+  if (cfg->rel_tol < 1e-13) cfg->rel_tol = 1e-13;
+  if (cfg->order < 2 || cfg->order > ORDER_MAX)
+    return OSP_ERROR(OSP_EINVAL, "union moments: quadrature order %d outside [2, %d]", cfg->order,
+                     ORDER_MAX);
+  if (cfg->max_depth < 1 || cfg->max_depth > DEPTH_MAX)
+    return OSP_ERROR(OSP_EINVAL, "union moments: depth %d outside [1, %d]", cfg->max_depth,
+                     DEPTH_MAX);
+  return OSP_OK;
+}
+
+/* Every centre finite, every radius finite and >= 0. */
+static int union_check_spheres(int n, const double (*c)[3], const double *r)
+{
+  for (int i = 0; i < n; i++) {
+    for (int k = 0; k < 3; k++)
+      if (!isfinite(c[i][k]))
+        return OSP_ERROR(OSP_EINVAL, "union moments: sphere %d has a non-finite centre", i);
+    if (!isfinite(r[i]) || r[i] < 0)
+      return OSP_ERROR(OSP_EINVAL, "union moments: sphere %d has radius %g (need finite, >= 0)", i,
+                       r[i]);
+  }
+  return OSP_OK;
+}
+
+/* The r^3-weighted centroid p of the centres with positive radius (rmax: the largest). */
+static void weighted_centroid(int n, const double (*c)[3], const double *r, double rmax,
+                              double p[3])
+{
+  double w = 0;
+  p[0] = p[1] = p[2] = 0;
+  for (int i = 0; i < n; i++) {
+    if (!(r[i] > 0)) continue;
+    double wi = (r[i] / rmax) * (r[i] / rmax) * (r[i] / rmax);
+    w += wi;
+    for (int k = 0; k < 3; k++)
+      p[k] += wi * c[i][k];
+  }
+  for (int k = 0; k < 3; k++)
+    p[k] /= w;
+}
+
+/* A lower bound of the union volume: the larger of the biggest ball and the Bonferroni bound
+ * Σ V_i - Σ V_ij. */
+static double union_volume_lower_bound(int n, const double (*c)[3], const double *r, double rmax)
+{
+  double vsum = 0, vlens = 0, vmax = 4.0 / 3.0 * OSP_PI * rmax * rmax * rmax;
+  for (int i = 0; i < n; i++) {
+    if (!(r[i] > 0)) continue;
+    vsum += 4.0 / 3.0 * OSP_PI * r[i] * r[i] * r[i];
+    for (int j = i + 1; j < n; j++) {
+      if (!(r[j] > 0)) continue;
+      double dv[3] = {c[j][0] - c[i][0], c[j][1] - c[i][1], c[j][2] - c[i][2]};
+      vlens += lens_volume(r[i], r[j], osp_norm3(dv));
+    }
+  }
+  return vsum - vlens > vmax ? vsum - vlens : vmax;
+}
+
+static int scratch_alloc(scratch *sc, int n)
+{
+  memset(sc, 0, sizeof *sc);
+  sc->caps = osp_alloc((size_t)n, sizeof *sc->caps);
+  sc->arcs = osp_alloc((size_t)n, sizeof *sc->arcs);
+  sc->merged = osp_alloc((size_t)n, sizeof *sc->merged);
+  sc->drop = osp_alloc((size_t)n, sizeof *sc->drop);
+  sc->act = osp_alloc((size_t)n, sizeof *sc->act);
+  return sc->caps && sc->arcs && sc->merged && sc->drop && sc->act ? 0 : -1;
+}
+
+static void scratch_free(scratch *sc)
+{
+  osp_free(&sc->caps);
+  osp_free(&sc->arcs);
+  osp_free(&sc->merged);
+  osp_free(&sc->drop);
+  osp_free(&sc->act);
+  osp_free(&sc->bp);
+}
+
+/* Every sphere's contribution into res[0..n) (OpenMP over spheres, each thread with its own
+ * scratch); work counters into stats (may be NULL).  Returns 0 or -1 (no memory). */
+static int all_contribs(const union_in *in, int nact, int threads, sphere_out *res,
+                        osp_union_stats *stats)
+{
+  const int n = in->n;
+  int fail = 0;
+  long evals = 0, pieces = 0;
+  int depth = 0;
+#ifdef _OPENMP
+  int nthr = threads > 0 ? threads : omp_get_max_threads();
+  if (nact < 4) nthr = 1;
+#pragma omp parallel num_threads(nthr) reduction(+ : evals, pieces) reduction(max : depth) \
+    reduction(| : fail)
+#else
+  (void)threads;
+  (void)nact;
+#endif
+  {
+    scratch sc;
+    if (scratch_alloc(&sc, n)) fail = 1;
+#ifdef _OPENMP
+#pragma omp for schedule(dynamic, 1)
+#endif
+    for (int i = 0; i < n; i++) {
+      if (fail) continue;
+      if (sphere_contrib(in, i, &sc, &res[i])) fail = 1;
+    }
+    evals += sc.evals;
+    pieces += sc.pieces;
+    if (sc.depth > depth) depth = sc.depth;
+    scratch_free(&sc);
+  }
+  if (stats) {
+    stats->evaluations = evals;
+    stats->pieces = pieces;
+    stats->max_depth = depth;
+  }
+  return fail ? -1 : 0;
+}
+
+/* The contributions summed in sphere order (independent of the thread count), symmetrised and
+ * shifted from the centroid p to the origin o (x - o = (x - p) + t) into out; returns the
+ * quadrature error (without the rounding term) and the number of exposed spheres. */
+static double sum_contribs(int n, const sphere_out *res, const double p[3], const double o[3],
+                           osp_moments *out, int *exposed)
+{
+  double V = 0, F[3] = {0, 0, 0}, S[3][3] = {{0}}, err = 0, err_round = 0;
+  *exposed = 0;
+  for (int i = 0; i < n; i++) {
+    const sphere_out *ri = &res[i];
+    V += ri->vol;
+    for (int a = 0; a < 3; a++)
+      F[a] += ri->first[a];
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++)
+        S[a][b] += ri->second[3 * a + b];
+    err += ri->err;
+    err_round += ri->err_round;
+    if (ri->vol != 0) (*exposed)++;
+  }
+  double t[3] = {p[0] - o[0], p[1] - o[1], p[2] - o[2]};
+  out->volume = V;
+  for (int a = 0; a < 3; a++)
+    out->first[a] = F[a] + V * t[a];
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++) {
+      double sab = 0.5 * (S[a][b] + S[b][a]);
+      out->second[a][b] = sab + t[a] * F[b] + F[a] * t[b] + V * t[a] * t[b];
+    }
+  out->abs_err = err + err_round;
+  return err;
 }
 
 int osp_union_moments_ex(int n, const double (*c)[3], const double *r, const double *origin,
@@ -708,34 +975,11 @@ int osp_union_moments_ex(int n, const double (*c)[3], const double *r, const dou
       o[k] = origin[k];
     }
   }
-  double rel_tol = 1e-10;
-  int order = 12, max_depth = 40, threads = 0, fixed_axis = 0;
-  if (opts) {
-    if (opts->rel_tol < 0 || !isfinite(opts->rel_tol))
-      return OSP_ERROR(OSP_EINVAL, "union moments: tolerance %g is not a non-negative number",
-                       opts->rel_tol);
-    if (opts->rel_tol > 0) rel_tol = opts->rel_tol;
-    if (opts->order) order = opts->order;
-    if (opts->max_depth) max_depth = opts->max_depth;
-    threads = opts->threads;
-    fixed_axis = opts->fixed_axis;
-  }
-  if (rel_tol < 1e-13) rel_tol = 1e-13;
-  if (order < 2 || order > ORDER_MAX)
-    return OSP_ERROR(OSP_EINVAL, "union moments: quadrature order %d outside [2, %d]", order,
-                     ORDER_MAX);
-  if (max_depth < 1 || max_depth > DEPTH_MAX)
-    return OSP_ERROR(OSP_EINVAL, "union moments: depth %d outside [1, %d]", max_depth, DEPTH_MAX);
-  for (int i = 0; i < n; i++) {
-    for (int k = 0; k < 3; k++)
-      if (!isfinite(c[i][k]))
-        return OSP_ERROR(OSP_EINVAL, "union moments: sphere %d has a non-finite centre", i);
-    if (!isfinite(r[i]) || r[i] < 0)
-      return OSP_ERROR(OSP_EINVAL, "union moments: sphere %d has radius %g (need finite, >= 0)", i,
-                       r[i]);
-  }
+  union_cfg cfg;
+  OSP_TRY(union_config(opts, &cfg));
+  OSP_TRY(union_check_spheres(n, c, r));
   int nact = 0;
-  double rmax = 0, w = 0, p[3] = {0, 0, 0};
+  double rmax = 0, p[3];
   for (int i = 0; i < n; i++) {
     if (!(r[i] > 0)) continue;
     nact++;
@@ -744,17 +988,9 @@ int osp_union_moments_ex(int n, const double (*c)[3], const double *r, const dou
   if (nact == 0) return OSP_OK;
 
   /* work about the r^3-weighted centroid of the centres (well conditioned), shift at the end */
-  for (int i = 0; i < n; i++) {
-    if (!(r[i] > 0)) continue;
-    double wi = (r[i] / rmax) * (r[i] / rmax) * (r[i] / rmax);
-    w += wi;
-    for (int k = 0; k < 3; k++)
-      p[k] += wi * c[i][k];
-  }
-  for (int k = 0; k < 3; k++)
-    p[k] /= w;
+  weighted_centroid(n, c, r, rmax, p);
   double(*cc)[3] = osp_alloc((size_t)n, sizeof *cc);
-  double *res = osp_alloc((size_t)n * NRES, sizeof *res);
+  sphere_out *res = osp_alloc((size_t)n, sizeof *res);
   if (!cc || !res) {
     osp_free(&cc);
     osp_free(&res);
@@ -765,104 +1001,32 @@ int osp_union_moments_ex(int n, const double (*c)[3], const double *r, const dou
       cc[i][k] = c[i][k] - p[k];
 
   /* tolerance in volume units from a lower bound of the union volume */
-  double vsum = 0, vlens = 0, vmax = 4.0 / 3.0 * OSP_PI * rmax * rmax * rmax;
-  for (int i = 0; i < n; i++) {
-    if (!(r[i] > 0)) continue;
-    vsum += 4.0 / 3.0 * OSP_PI * r[i] * r[i] * r[i];
-    for (int j = i + 1; j < n; j++) {
-      if (!(r[j] > 0)) continue;
-      double dv[3] = {cc[j][0] - cc[i][0], cc[j][1] - cc[i][1], cc[j][2] - cc[i][2]};
-      vlens += lens_volume(r[i], r[j], osp_norm3(dv));
-    }
-  }
-  double vlb = vsum - vlens > vmax ? vsum - vlens : vmax;
-  double tol_i = 0.5 * rel_tol * vlb / nact;
-
+  double vlb = union_volume_lower_bound(n, (const double(*)[3])cc, r, rmax);
   gl_rule g;
-  gl_init(&g, order);
-  int fail = 0;
-  long evals = 0, pieces = 0;
-  int depth = 0;
-#ifdef _OPENMP
-  int nthr = threads > 0 ? threads : omp_get_max_threads();
-  if (nact < 4) nthr = 1;
-#pragma omp parallel num_threads(nthr) reduction(+ : evals, pieces) reduction(max : depth) \
-    reduction(| : fail)
-#else
-  (void)threads;
-#endif
-  {
-    scratch sc;
-    memset(&sc, 0, sizeof sc);
-    sc.caps = osp_alloc((size_t)n, sizeof *sc.caps);
-    sc.arcs = osp_alloc((size_t)n, sizeof *sc.arcs);
-    sc.merged = osp_alloc((size_t)n, sizeof *sc.merged);
-    sc.drop = osp_alloc((size_t)n, sizeof *sc.drop);
-    sc.act = osp_alloc((size_t)n, sizeof *sc.act);
-    if (!sc.caps || !sc.arcs || !sc.merged || !sc.drop || !sc.act) fail = 1;
-#ifdef _OPENMP
-#pragma omp for schedule(dynamic, 1)
-#endif
-    for (int i = 0; i < n; i++) {
-      if (fail) continue;
-      double *ri = &res[NRES * i];
-      if (sphere_contrib(i, n, (const double(*)[3])cc, r, &g, tol_i, max_depth, fixed_axis, &sc,
-                         &ri[0], &ri[1], &ri[4], &ri[13], &ri[14]))
-        fail = 1;
-    }
-    evals += sc.evals;
-    pieces += sc.pieces;
-    if (sc.depth > depth) depth = sc.depth;
-    osp_free(&sc.caps);
-    osp_free(&sc.arcs);
-    osp_free(&sc.merged);
-    osp_free(&sc.drop);
-    osp_free(&sc.act);
-    osp_free(&sc.bp);
-  }
-  if (fail) {
-    osp_free(&cc);
-    osp_free(&res);
-    return OSP_ERROR(OSP_ENOMEM, "union moments: out of memory for %d spheres", n);
-  }
-  /* ordered sum: independent of the thread count */
-  double V = 0, F[3] = {0, 0, 0}, S[3][3] = {{0}}, err = 0, err_round = 0;
+  gl_init(&g, cfg.order);
+  union_in in = {.n = n,
+                 .c = (const double(*)[3])cc,
+                 .r = r,
+                 .g = &g,
+                 .tol_i = 0.5 * cfg.rel_tol * vlb / nact,
+                 .max_depth = cfg.max_depth,
+                 .fixed_axis = cfg.fixed_axis};
+  int fail = all_contribs(&in, nact, cfg.threads, res, stats);
   int exposed = 0;
-  for (int i = 0; i < n; i++) {
-    const double *ri = &res[NRES * i];
-    V += ri[0];
-    for (int a = 0; a < 3; a++)
-      F[a] += ri[1 + a];
-    for (int a = 0; a < 3; a++)
-      for (int b = 0; b < 3; b++)
-        S[a][b] += ri[4 + 3 * a + b];
-    err += ri[13];
-    err_round += ri[14];
-    if (ri[0] != 0) exposed++;
-  }
+  double err = 0;
+  if (!fail) err = sum_contribs(n, res, p, o, out, &exposed);
   osp_free(&cc);
   osp_free(&res);
-  /* symmetrise and shift from the centroid p to the requested origin: x - o = (x - p) + t */
-  double t[3] = {p[0] - o[0], p[1] - o[1], p[2] - o[2]};
-  out->volume = V;
-  for (int a = 0; a < 3; a++)
-    out->first[a] = F[a] + V * t[a];
-  for (int a = 0; a < 3; a++)
-    for (int b = 0; b < 3; b++) {
-      double sab = 0.5 * (S[a][b] + S[b][a]);
-      out->second[a][b] = sab + t[a] * F[b] + F[a] * t[b] + V * t[a] * t[b];
-    }
-  out->abs_err = err + err_round;
-  if (stats) {
-    stats->evaluations = evals;
-    stats->pieces = pieces;
-    stats->exposed = exposed;
-    stats->max_depth = depth;
+  if (fail) {
+    if (stats) memset(stats, 0, sizeof *stats);
+    return OSP_ERROR(OSP_ENOMEM, "union moments: out of memory for %d spheres", n);
   }
-  if (err > rel_tol * (V > vlb ? V : vlb))
+  if (stats) stats->exposed = exposed;
+  double V = out->volume;
+  if (err > cfg.rel_tol * (V > vlb ? V : vlb))
     return OSP_ERROR(OSP_EFAILED,
                      "union moments: error estimate %.3g exceeds the tolerance %.3g (volume %.6g)",
-                     err, rel_tol * V, V);
+                     err, cfg.rel_tol * V, V);
   return OSP_OK;
 }
 

@@ -82,10 +82,9 @@ static int geometry_finite(const osp_shape *s)
   return 1;
 }
 
-int osp_shape_parse(osp_shape *s, const char *text, size_t len, const char *origin)
+/* The text before JSON parsing: not blank, and no control bytes other than tab, LF, CR. */
+static int check_text(const char *text, size_t len, const char *origin)
 {
-  if (!origin) origin = "<text>";
-  if (!s || (!text && len)) return OSP_ERROR(OSP_EINVAL, "'%s': no shape or no text", origin);
   size_t k = 0;
   while (k < len && (text[k] == ' ' || text[k] == '\t' || text[k] == '\n' || text[k] == '\r'))
     k++;
@@ -107,128 +106,125 @@ int osp_shape_parse(osp_shape *s, const char *text, size_t len, const char *orig
     } else
       col++;
   }
+  return OSP_OK;
+}
+
+/* The optional "name" of the root object into name (left as it is when absent or ""). */
+static int parse_name(const json_t *root, const char *origin, char name[OSP_SHAPE_NAME])
+{
+  json_t *jn = json_object_get(root, "name");
+  if (!jn) return OSP_OK;
+  if (!json_is_string(jn)) return OSP_ERROR(OSP_EFORMAT, "'%s': \"name\" must be a string", origin);
+  if (json_string_length(jn) >= OSP_SHAPE_NAME)
+    return OSP_ERROR(OSP_EFORMAT, "'%s': \"name\" is longer than %d bytes", origin,
+                     OSP_SHAPE_NAME - 1);
+  if (json_string_length(jn) > 0) snprintf(name, OSP_SHAPE_NAME, "%s", json_string_value(jn));
+  return OSP_OK;
+}
+
+/* spheres[i] = e: "center" an array of three finite numbers into c, "radius" a finite
+ * number >= 0 into r. */
+static int parse_sphere(const json_t *e, size_t i, const char *origin, double c[3], double *r)
+{
+  if (!json_is_object(e))
+    return OSP_ERROR(OSP_EFORMAT,
+                     "'%s': spheres[%zu] must be an object {\"center\": [x, y, z], \"radius\": r}",
+                     origin, i);
+  json_t *jc = json_object_get(e, "center"), *jr = json_object_get(e, "radius");
+  if (!jc) return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu]: missing key \"center\"", origin, i);
+  if (!jr) return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu]: missing key \"radius\"", origin, i);
+  if (!json_is_array(jc))
+    return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center must be an array of 3 numbers",
+                     origin, i);
+  if (json_array_size(jc) != 3)
+    return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center has %zu coordinates (need exactly 3)",
+                     origin, i, json_array_size(jc));
+  for (size_t a = 0; a < 3; a++) {
+    json_t *x = json_array_get(jc, a);
+    if (!json_is_number(x))
+      return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center[%zu] is not a number", origin, i,
+                       a);
+    c[a] = json_number_value(x);
+    if (!isfinite(c[a]))
+      return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center[%zu] is not finite", origin, i, a);
+  }
+  if (!json_is_number(jr))
+    return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].radius is not a number", origin, i);
+  *r = json_number_value(jr);
+  if (!isfinite(*r))
+    return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].radius is not finite", origin, i);
+  if (*r < 0)
+    return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].radius is negative (%g)", origin, i, *r);
+  return OSP_OK;
+}
+
+/* The root's "spheres": a non-empty array of at most OSP_SHAPE_MAX spheres, at least one
+ * with a positive radius, into c, r and *n. */
+static int parse_spheres(const json_t *root, const char *origin, double (*c)[3], double *r,
+                         size_t *n)
+{
+  json_t *js = json_object_get(root, "spheres");
+  if (!js)
+    return OSP_ERROR(
+        OSP_EFORMAT,
+        "'%s': missing key \"spheres\" (an array of {\"center\": [x, y, z], \"radius\": r})",
+        origin);
+  if (!json_is_array(js))
+    return OSP_ERROR(OSP_EFORMAT,
+                     "'%s': \"spheres\" must be an array of {\"center\": [x, y, z], \"radius\": r}",
+                     origin);
+  *n = json_array_size(js);
+  if (*n == 0) return OSP_ERROR(OSP_EFORMAT, "'%s': \"spheres\" is empty", origin);
+  if (*n > OSP_SHAPE_MAX)
+    return OSP_ERROR(OSP_ERANGE, "'%s': %zu spheres; at most %d are allowed in one shape", origin,
+                     *n, OSP_SHAPE_MAX);
+  int npos = 0;
+  for (size_t i = 0; i < *n; i++) {
+    OSP_TRY(parse_sphere(json_array_get(js, i), i, origin, c[i], &r[i]));
+    if (r[i] > 0) npos++;
+  }
+  if (npos == 0)
+    return OSP_ERROR(OSP_EFORMAT, "'%s': every radius is zero: the shape is empty", origin);
+  return OSP_OK;
+}
+
+/* The shape of the parsed root object into s, every problem named after origin. */
+static int shape_from_json(osp_shape *s, const json_t *root, const char *origin)
+{
+  double c[OSP_SHAPE_MAX][3], r[OSP_SHAPE_MAX];
+  char name[OSP_SHAPE_NAME];
+  base_name(origin, name, sizeof name);
+  if (!json_is_object(root))
+    return OSP_ERROR(OSP_EFORMAT, "'%s': the top level must be an object {\"spheres\": [...]}",
+                     origin);
+  OSP_TRY(parse_name(root, origin, name));
+  size_t n = 0;
+  OSP_TRY(parse_spheres(root, origin, c, r, &n));
+  int st = osp_shape_from_spheres(s, name, (int)n, (const double(*)[3])c, r);
+  if (st) {
+    char msg[900];
+    snprintf(msg, sizeof msg, "%s", osp_error_message());
+    return OSP_ERROR(st, "'%s': %s", origin, msg);
+  }
+  if (!geometry_finite(s))
+    return OSP_ERROR(OSP_ERANGE,
+                     "'%s': the spheres are too large or too far apart for double precision "
+                     "(volume %g m^3; lengths are in metres)",
+                     origin, s->volume);
+  return OSP_OK;
+}
+
+int osp_shape_parse(osp_shape *s, const char *text, size_t len, const char *origin)
+{
+  if (!origin) origin = "<text>";
+  if (!s || (!text && len)) return OSP_ERROR(OSP_EINVAL, "'%s': no shape or no text", origin);
+  OSP_TRY(check_text(text, len, origin));
   json_error_t je;
   json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &je);
   if (!root)
     return OSP_ERROR(OSP_EFORMAT, "'%s': line %d, column %d: %s%s", origin, je.line, je.column,
                      je.text, syntax_hint(text, len, &je));
-  int st = OSP_OK;
-  double c[OSP_SHAPE_MAX][3], r[OSP_SHAPE_MAX];
-  char name[OSP_SHAPE_NAME];
-  base_name(origin, name, sizeof name);
-  if (!json_is_object(root)) {
-    st = OSP_ERROR(OSP_EFORMAT, "'%s': the top level must be an object {\"spheres\": [...]}",
-                   origin);
-    goto done;
-  }
-  json_t *jn = json_object_get(root, "name");
-  if (jn) {
-    if (!json_is_string(jn)) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': \"name\" must be a string", origin);
-      goto done;
-    }
-    if (json_string_length(jn) >= OSP_SHAPE_NAME) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': \"name\" is longer than %d bytes", origin,
-                     OSP_SHAPE_NAME - 1);
-      goto done;
-    }
-    if (json_string_length(jn) > 0) snprintf(name, sizeof name, "%s", json_string_value(jn));
-  }
-  json_t *js = json_object_get(root, "spheres");
-  if (!js) {
-    st = OSP_ERROR(
-        OSP_EFORMAT,
-        "'%s': missing key \"spheres\" (an array of {\"center\": [x, y, z], \"radius\": r})",
-        origin);
-    goto done;
-  }
-  if (!json_is_array(js)) {
-    st = OSP_ERROR(OSP_EFORMAT,
-                   "'%s': \"spheres\" must be an array of {\"center\": [x, y, z], \"radius\": r}",
-                   origin);
-    goto done;
-  }
-  size_t n = json_array_size(js);
-  if (n == 0) {
-    st = OSP_ERROR(OSP_EFORMAT, "'%s': \"spheres\" is empty", origin);
-    goto done;
-  }
-  if (n > OSP_SHAPE_MAX) {
-    st = OSP_ERROR(OSP_ERANGE, "'%s': %zu spheres; at most %d are allowed in one shape", origin, n,
-                   OSP_SHAPE_MAX);
-    goto done;
-  }
-  int npos = 0;
-  for (size_t i = 0; i < n; i++) {
-    json_t *e = json_array_get(js, i);
-    if (!json_is_object(e)) {
-      st = OSP_ERROR(OSP_EFORMAT,
-                     "'%s': spheres[%zu] must be an object {\"center\": [x, y, z], \"radius\": r}",
-                     origin, i);
-      goto done;
-    }
-    json_t *jc = json_object_get(e, "center"), *jr = json_object_get(e, "radius");
-    if (!jc) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu]: missing key \"center\"", origin, i);
-      goto done;
-    }
-    if (!jr) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu]: missing key \"radius\"", origin, i);
-      goto done;
-    }
-    if (!json_is_array(jc)) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center must be an array of 3 numbers", origin,
-                     i);
-      goto done;
-    }
-    if (json_array_size(jc) != 3) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center has %zu coordinates (need exactly 3)",
-                     origin, i, json_array_size(jc));
-      goto done;
-    }
-    for (size_t a = 0; a < 3; a++) {
-      json_t *x = json_array_get(jc, a);
-      if (!json_is_number(x)) {
-        st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center[%zu] is not a number", origin, i, a);
-        goto done;
-      }
-      c[i][a] = json_number_value(x);
-      if (!isfinite(c[i][a])) {
-        st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center[%zu] is not finite", origin, i, a);
-        goto done;
-      }
-    }
-    if (!json_is_number(jr)) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].radius is not a number", origin, i);
-      goto done;
-    }
-    r[i] = json_number_value(jr);
-    if (!isfinite(r[i])) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].radius is not finite", origin, i);
-      goto done;
-    }
-    if (r[i] < 0) {
-      st = OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].radius is negative (%g)", origin, i, r[i]);
-      goto done;
-    }
-    if (r[i] > 0) npos++;
-  }
-  if (npos == 0) {
-    st = OSP_ERROR(OSP_EFORMAT, "'%s': every radius is zero: the shape is empty", origin);
-    goto done;
-  }
-  st = osp_shape_from_spheres(s, name, (int)n, (const double(*)[3])c, r);
-  if (st) {
-    char msg[900];
-    snprintf(msg, sizeof msg, "%s", osp_error_message());
-    st = OSP_ERROR(st, "'%s': %s", origin, msg);
-  } else if (!geometry_finite(s)) {
-    st = OSP_ERROR(OSP_ERANGE,
-                   "'%s': the spheres are too large or too far apart for double precision "
-                   "(volume %g m^3; lengths are in metres)",
-                   origin, s->volume);
-  }
-done:
+  int st = shape_from_json(s, root, origin);
   json_decref(root);
   return st;
 }

@@ -92,6 +92,134 @@ static int parse_cell(const char *s, const char *e, double *v)
   return 1;
 }
 
+/* One line of the CSV text: its trimmed extent and cells (nc = 9 when it has more than 8). */
+typedef struct csv_line {
+  long no; /* line number, from 1 */
+  const char *ls, *le;
+  const char *cs[8], *ce[8];
+  int nc;
+} csv_line;
+
+/* The header's column of each quantity (-1: absent) and its cell count. */
+typedef struct csv_header {
+  int col[C_N];
+  int ncols;
+} csv_header;
+
+static const char *const csv_names[C_N] = {"a_over_R", "phi", "phi_err"};
+
+/* Split l->ls..le at commas into trimmed cells. */
+static void split_cells(csv_line *l)
+{
+  l->nc = 0;
+  for (const char *s = l->ls;;) {
+    const char *c = memchr(s, ',', (size_t)(l->le - s));
+    const char *e2 = c ? c : l->le;
+    if (l->nc == 8) {
+      l->nc = 9;
+      break;
+    }
+    l->cs[l->nc] = s;
+    l->ce[l->nc] = e2;
+    trim_cell(&l->cs[l->nc], &l->ce[l->nc]);
+    l->nc++;
+    if (!c) break;
+    s = c + 1;
+  }
+}
+
+/* The header line: at most 3 known column names, each once, a_over_R and phi required. */
+static int parse_header(const csv_line *l, const char *origin, csv_header *h)
+{
+  int st = OSP_OK;
+  if (l->nc > 3)
+    return OSP_ERROR(OSP_EFORMAT,
+                     "%s:%ld: header has more than 3 columns (expected a_over_R,phi[,phi_err])",
+                     origin, l->no);
+  for (int c = 0; c < l->nc && !st; c++) {
+    int k = -1;
+    for (int m = 0; m < C_N; m++)
+      if ((size_t)(l->ce[c] - l->cs[c]) == strlen(csv_names[m]) &&
+          memcmp(l->cs[c], csv_names[m], strlen(csv_names[m])) == 0)
+        k = m;
+    if (k < 0)
+      st = OSP_ERROR(OSP_EFORMAT,
+                     "%s:%ld: unknown column '%.*s' in the header (expected a_over_R,phi and "
+                     "optionally phi_err)",
+                     origin, l->no, (int)(l->ce[c] - l->cs[c]), l->cs[c]);
+    else if (h->col[k] >= 0)
+      st = OSP_ERROR(OSP_EFORMAT, "%s:%ld: column '%s' appears twice in the header", origin,
+                     l->no, csv_names[k]);
+    else
+      h->col[k] = c;
+  }
+  if (!st && (h->col[C_X] < 0 || h->col[C_PHI] < 0))
+    st = OSP_ERROR(
+        OSP_EFORMAT,
+        "%s:%ld: the header must name a_over_R and phi (and optionally phi_err), got '%.*s'",
+        origin, l->no, (int)(l->le - l->ls), l->ls);
+  h->ncols = l->nc;
+  return st;
+}
+
+/* A data line: as many cells as the header, each a finite number in its range, into v
+ * (v[C_ERR] stays 0 without a phi_err column). */
+static int parse_row(const csv_line *l, const csv_header *h, const char *origin, double v[C_N])
+{
+  if (l->nc != h->ncols)
+    return OSP_ERROR(OSP_EFORMAT, "%s:%ld: %s%d cells, the header has %d", origin, l->no,
+                     l->nc > 8 ? "more than " : "", l->nc > 8 ? 8 : l->nc, h->ncols);
+  for (int k = 0; k < C_N; k++) {
+    int c = h->col[k];
+    if (c < 0) continue;
+    if (!parse_cell(l->cs[c], l->ce[c], &v[k]))
+      return OSP_ERROR(OSP_EFORMAT, "%s:%ld: %s '%.*s' is not a finite number", origin, l->no,
+                       csv_names[k], (int)(l->ce[c] - l->cs[c]), l->cs[c]);
+  }
+  if (!(v[C_X] > 0 && v[C_X] < 1))
+    return OSP_ERROR(OSP_ERANGE, "%s:%ld: a_over_R = %g is not in (0, 1)", origin, l->no, v[C_X]);
+  if (!(v[C_PHI] > 0 && v[C_PHI] <= 1))
+    return OSP_ERROR(OSP_ERANGE, "%s:%ld: phi = %g is not a packing fraction in (0, 1]", origin,
+                     l->no, v[C_PHI]);
+  if (h->col[C_ERR] >= 0 && !(v[C_ERR] > 0))
+    return OSP_ERROR(OSP_ERANGE, "%s:%ld: phi_err = %g is not positive", origin, l->no, v[C_ERR]);
+  return OSP_OK;
+}
+
+/* The header and the rows of text into d->x, d->phi and err (room for every line). */
+static int parse_lines(const char *text, size_t len, const char *origin, osp_wallfit_data *d,
+                       double *err, csv_header *h)
+{
+  int have_header = 0;
+  csv_line l = {.no = 0};
+  const char *p = text, *end = text + len;
+  if (len >= 3 && memcmp(p, "\xEF\xBB\xBF", 3) == 0) p += 3; /* UTF-8 byte-order mark */
+  while (p < end) {
+    const char *nl = memchr(p, '\n', (size_t)(end - p));
+    l.ls = p;
+    l.le = nl ? nl : end;
+    p = nl ? nl + 1 : end;
+    l.no++;
+    trim(&l.ls, &l.le);
+    if (l.ls == l.le || *l.ls == '#') continue;
+    split_cells(&l);
+    if (!have_header) {
+      OSP_TRY(parse_header(&l, origin, h));
+      have_header = 1;
+      continue;
+    }
+    double v[C_N] = {0, 0, 0};
+    OSP_TRY(parse_row(&l, h, origin, v));
+    d->x[d->n] = v[C_X];
+    d->phi[d->n] = v[C_PHI];
+    err[d->n] = v[C_ERR];
+    d->n++;
+  }
+  if (!have_header)
+    return OSP_ERROR(OSP_EFORMAT, "%s: no header line (expected a_over_R,phi[,phi_err])", origin);
+  return OSP_OK;
+}
+
 int osp_wallfit_parse_csv(const char *text, size_t len, const char *origin, osp_wallfit_data *d)
 {
   memset(d, 0, sizeof *d);
@@ -111,96 +239,8 @@ int osp_wallfit_parse_csv(const char *text, size_t len, const char *origin, osp_
     osp_wallfit_data_free(d);
     return OSP_ERROR(OSP_ENOMEM, "%s: out of memory", origin);
   }
-  int col[C_N] = {-1, -1, -1}, ncols = 0, have_header = 0, st = OSP_OK;
-  const char *names[C_N] = {"a_over_R", "phi", "phi_err"};
-  long line = 0;
-  const char *p = text, *end = text + len;
-  if (len >= 3 && memcmp(p, "\xEF\xBB\xBF", 3) == 0) p += 3; /* UTF-8 byte-order mark */
-  while (p < end && !st) {
-    const char *nl = memchr(p, '\n', (size_t)(end - p));
-    const char *ls = p, *le = nl ? nl : end;
-    p = nl ? nl + 1 : end;
-    line++;
-    trim(&ls, &le);
-    if (ls == le || *ls == '#') continue;
-    /* split into cells */
-    const char *cs[8], *ce[8];
-    int nc = 0;
-    for (const char *s = ls;;) {
-      const char *c = memchr(s, ',', (size_t)(le - s));
-      const char *e2 = c ? c : le;
-      if (nc == 8) {
-        nc = 9;
-        break;
-      }
-      cs[nc] = s;
-      ce[nc] = e2;
-      trim_cell(&cs[nc], &ce[nc]);
-      nc++;
-      if (!c) break;
-      s = c + 1;
-    }
-    if (!have_header) {
-      if (nc > 3) {
-        st = OSP_ERROR(OSP_EFORMAT,
-                       "%s:%ld: header has more than 3 columns (expected a_over_R,phi[,phi_err])",
-                       origin, line);
-        break;
-      }
-      for (int c = 0; c < nc && !st; c++) {
-        int k = -1;
-        for (int m = 0; m < C_N; m++)
-          if ((size_t)(ce[c] - cs[c]) == strlen(names[m]) &&
-              memcmp(cs[c], names[m], strlen(names[m])) == 0)
-            k = m;
-        if (k < 0)
-          st = OSP_ERROR(OSP_EFORMAT,
-                         "%s:%ld: unknown column '%.*s' in the header (expected a_over_R,phi and "
-                         "optionally phi_err)",
-                         origin, line, (int)(ce[c] - cs[c]), cs[c]);
-        else if (col[k] >= 0)
-          st = OSP_ERROR(OSP_EFORMAT, "%s:%ld: column '%s' appears twice in the header", origin,
-                         line, names[k]);
-        else
-          col[k] = c;
-      }
-      if (!st && (col[C_X] < 0 || col[C_PHI] < 0))
-        st = OSP_ERROR(
-            OSP_EFORMAT,
-            "%s:%ld: the header must name a_over_R and phi (and optionally phi_err), got '%.*s'",
-            origin, line, (int)(le - ls), ls);
-      ncols = nc;
-      have_header = 1;
-      continue;
-    }
-    if (nc != ncols) {
-      st = OSP_ERROR(OSP_EFORMAT, "%s:%ld: %s%d cells, the header has %d", origin, line,
-                     nc > 8 ? "more than " : "", nc > 8 ? 8 : nc, ncols);
-      break;
-    }
-    double v[C_N] = {0, 0, 0};
-    for (int k = 0; k < C_N && !st; k++) {
-      if (col[k] < 0) continue;
-      if (!parse_cell(cs[col[k]], ce[col[k]], &v[k]))
-        st = OSP_ERROR(OSP_EFORMAT, "%s:%ld: %s '%.*s' is not a finite number", origin, line,
-                       names[k], (int)(ce[col[k]] - cs[col[k]]), cs[col[k]]);
-    }
-    if (st) break;
-    if (!(v[C_X] > 0 && v[C_X] < 1))
-      st = OSP_ERROR(OSP_ERANGE, "%s:%ld: a_over_R = %g is not in (0, 1)", origin, line, v[C_X]);
-    else if (!(v[C_PHI] > 0 && v[C_PHI] <= 1))
-      st = OSP_ERROR(OSP_ERANGE, "%s:%ld: phi = %g is not a packing fraction in (0, 1]", origin,
-                     line, v[C_PHI]);
-    else if (col[C_ERR] >= 0 && !(v[C_ERR] > 0))
-      st = OSP_ERROR(OSP_ERANGE, "%s:%ld: phi_err = %g is not positive", origin, line, v[C_ERR]);
-    if (st) break;
-    d->x[d->n] = v[C_X];
-    d->phi[d->n] = v[C_PHI];
-    err[d->n] = v[C_ERR];
-    d->n++;
-  }
-  if (!st && !have_header)
-    st = OSP_ERROR(OSP_EFORMAT, "%s: no header line (expected a_over_R,phi[,phi_err])", origin);
+  csv_header h = {.col = {-1, -1, -1}, .ncols = 0};
+  int st = parse_lines(text, len, origin, d, err, &h);
   if (!st && d->n < 4)
     st = OSP_ERROR(OSP_EINVAL, "%s: %d data point(s); the fit of 3 parameters needs at least 4",
                    origin, d->n);
@@ -209,7 +249,7 @@ int osp_wallfit_parse_csv(const char *text, size_t len, const char *origin, osp_
     osp_wallfit_data_free(d);
     return st;
   }
-  if (col[C_ERR] >= 0)
+  if (h.col[C_ERR] >= 0)
     d->err = err;
   else
     osp_free(&err);
@@ -288,13 +328,19 @@ static int cmp_double(const void *a, const void *b)
   return (p > q) - (p < q);
 }
 
-int osp_wallfit_run(int n, const double *x, const double *phi, const double *err, osp_wallfit *out)
+/* The points of one fit: a/R, phi, the weights 1/err^2 (NULL: unweighted) and the largest a/R. */
+typedef struct fit_points {
+  int n;
+  const double *x, *phi;
+  double *w; /* owned by osp_wallfit_run */
+  double xmax;
+} fit_points;
+
+/* Every point in range (a/R in (0, 1), phi in (0, 1], err > 0); the largest a/R into *xmax. */
+static int check_points(int n, const double *x, const double *phi, const double *err,
+                        double *xmax)
 {
-  if (!out) return OSP_ERROR(OSP_EINVAL, "fit: NULL output");
-  memset(out, 0, sizeof *out);
-  if (!x || !phi) return OSP_ERROR(OSP_EINVAL, "fit: NULL data");
-  if (n < 4) return OSP_ERROR(OSP_EINVAL, "fit: %d point(s); 3 parameters need at least 4", n);
-  double xmax = 0;
+  *xmax = 0;
   for (int i = 0; i < n; i++) {
     if (!(isfinite(x[i]) && x[i] > 0 && x[i] < 1))
       return OSP_ERROR(OSP_ERANGE, "fit: point %d: a/R = %g is not in (0, 1)", i + 1, x[i]);
@@ -302,9 +348,15 @@ int osp_wallfit_run(int n, const double *x, const double *phi, const double *err
       return OSP_ERROR(OSP_ERANGE, "fit: point %d: phi = %g is not in (0, 1]", i + 1, phi[i]);
     if (err && !(isfinite(err[i]) && err[i] > 0))
       return OSP_ERROR(OSP_ERANGE, "fit: point %d: phi_err = %g is not positive", i + 1, err[i]);
-    if (x[i] > xmax) xmax = x[i];
+    if (x[i] > *xmax) *xmax = x[i];
   }
-  double *w = NULL, *xs = malloc((size_t)n * sizeof *xs);
+  return OSP_OK;
+}
+
+/* At least 3 distinct a/R values (3 parameters). */
+static int check_distinct(int n, const double *x)
+{
+  double *xs = malloc((size_t)n * sizeof *xs);
   if (!xs) return OSP_ERROR(OSP_ENOMEM, "fit: out of memory");
   memcpy(xs, x, (size_t)n * sizeof *xs);
   qsort(xs, (size_t)n, sizeof *xs, cmp_double);
@@ -315,20 +367,22 @@ int osp_wallfit_run(int n, const double *x, const double *phi, const double *err
   if (distinct < 3)
     return OSP_ERROR(OSP_EINVAL, "fit: only %d distinct a/R value(s); 3 parameters need at least 3",
                      distinct);
-  if (err) {
-    w = malloc((size_t)n * sizeof *w);
-    if (!w) return OSP_ERROR(OSP_ENOMEM, "fit: out of memory");
-    for (int i = 0; i < n; i++)
-      w[i] = 1 / (err[i] * err[i]);
-  }
+  return OSP_OK;
+}
 
-  /* ---- start: scan l, solving the linear problem at each */
-  double best = INFINITY, p0[3] = {phi[0], phi[0], 1};
+/* Start: scan l over 400 log-spaced values, solving the linear problem at each; the lowest
+ * chi2 gives p0 = (phi, phi_wall, l). */
+static void fit_start(const fit_points *fp, double p0[3])
+{
+  double best = INFINITY;
+  p0[0] = fp->phi[0];
+  p0[1] = fp->phi[0];
+  p0[2] = 1;
   const int nscan = 400;
-  const double lmin = 1e-3, lmax = 0.999 / xmax;
+  const double lmin = 1e-3, lmax = 0.999 / fp->xmax;
   for (int j = 0; j < nscan; j++) {
     double l = lmin * pow(lmax / lmin, (double)j / (nscan - 1)), a = 0, b = 0;
-    double c = linear_at(n, x, phi, w, l, &a, &b);
+    double c = linear_at(fp->n, fp->x, fp->phi, fp->w, l, &a, &b);
     if (c < best) {
       best = c;
       p0[0] = a;
@@ -336,75 +390,61 @@ int osp_wallfit_run(int n, const double *x, const double *phi, const double *err
       p0[2] = l;
     }
   }
+}
 
-  /* ---- polish with the trust-region solver */
-  gsl_error_handler_t *old = gsl_set_error_handler_off();
-  fit_data fd = {(size_t)n, x, phi};
-  gsl_multifit_nlinear_fdf fdf = {0};
-  fdf.f = model_f;
-  fdf.df = model_df;
-  fdf.fvv = NULL;
-  fdf.n = (size_t)n;
-  fdf.p = 3;
-  fdf.params = &fd;
-  gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
-  gsl_multifit_nlinear_workspace *ws =
-      gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, (size_t)n, 3);
-  gsl_matrix *cov = gsl_matrix_alloc(3, 3);
-  int st = OSP_OK;
-  if (!ws || !cov) {
-    st = OSP_ERROR(OSP_ENOMEM, "fit: out of memory for the GSL workspace");
-    goto done;
-  }
+/* The trust-region iteration from p0 on workspace ws; names the usual ways to fail. */
+static int fit_iterate(const fit_points *fp, gsl_multifit_nlinear_fdf *fdf,
+                       gsl_multifit_nlinear_workspace *ws, double p0[3])
+{
   gsl_vector_view pv = gsl_vector_view_array(p0, 3);
   int gs;
-  if (w) {
-    gsl_vector_view wv = gsl_vector_view_array(w, (size_t)n);
-    gs = gsl_multifit_nlinear_winit(&pv.vector, &wv.vector, &fdf, ws);
+  if (fp->w) {
+    gsl_vector_view wv = gsl_vector_view_array(fp->w, (size_t)fp->n);
+    gs = gsl_multifit_nlinear_winit(&pv.vector, &wv.vector, fdf, ws);
   } else {
-    gs = gsl_multifit_nlinear_init(&pv.vector, &fdf, ws);
+    gs = gsl_multifit_nlinear_init(&pv.vector, fdf, ws);
   }
-  if (gs) {
-    st = OSP_ERROR(OSP_EFAILED, "fit: GSL could not start: %s", gsl_strerror(gs));
-    goto done;
-  }
+  if (gs) return OSP_ERROR(OSP_EFAILED, "fit: GSL could not start: %s", gsl_strerror(gs));
   int info = 0;
   gs = gsl_multifit_nlinear_driver(500, 1e-10, 1e-12, 0.0, NULL, NULL, &info, ws);
   const gsl_vector *sol = gsl_multifit_nlinear_position(ws);
-  if (gs || !(gsl_vector_get(sol, 2) > 1e-3 && fabs(gsl_vector_get(sol, 1)) < 10)) {
+  if (!(gsl_vector_get(sol, 2) > 1e-3 && fabs(gsl_vector_get(sol, 1)) < 10))
     /* the usual way to fail: points without visible curvature let l -> 0 and phi_wall -> -inf
      * with their product (the initial slope) fixed */
-    if (!(gsl_vector_get(sol, 2) > 1e-3 && fabs(gsl_vector_get(sol, 1)) < 10))
-      st = OSP_ERROR(
-          OSP_EFAILED,
-          "fit: did not converge: the points show no curvature in a/R, so the layer width and "
-          "phi_wall run off together (l -> %.3g, phi_wall -> %.3g) and only the initial slope is "
-          "determined; add points at larger a/R or reduce their errors",
-          gsl_vector_get(sol, 2), gsl_vector_get(sol, 1));
-    else
-      st = OSP_ERROR(OSP_EFAILED,
+    return OSP_ERROR(
+        OSP_EFAILED,
+        "fit: did not converge: the points show no curvature in a/R, so the layer width and "
+        "phi_wall run off together (l -> %.3g, phi_wall -> %.3g) and only the initial slope is "
+        "determined; add points at larger a/R or reduce their errors",
+        gsl_vector_get(sol, 2), gsl_vector_get(sol, 1));
+  if (gs)
+    return OSP_ERROR(OSP_EFAILED,
                      "fit: the least-squares iteration did not converge (%s after %zu iterations)",
                      gsl_strerror(gs), gsl_multifit_nlinear_niter(ws));
-    goto done;
-  }
+  return OSP_OK;
+}
+
+/* The solution on ws, its chi2 and covariance (cov: 3 x 3 workspace) into out, checked:
+ * finite, determined, l > 0. */
+static int fit_result(const fit_points *fp, gsl_multifit_nlinear_workspace *ws, gsl_matrix *cov,
+                      osp_wallfit *out)
+{
+  const gsl_vector *sol = gsl_multifit_nlinear_position(ws);
   const gsl_vector *res = gsl_multifit_nlinear_residual(ws);
   double chi2;
   gsl_blas_ddot(res, res, &chi2);
-  gs = gsl_multifit_nlinear_covar(gsl_multifit_nlinear_jac(ws), 1e-12, cov);
-  if (gs) {
-    st = OSP_ERROR(OSP_EFAILED, "fit: covariance failed: %s", gsl_strerror(gs));
-    goto done;
-  }
+  int gs = gsl_multifit_nlinear_covar(gsl_multifit_nlinear_jac(ws), 1e-12, cov);
+  if (gs) return OSP_ERROR(OSP_EFAILED, "fit: covariance failed: %s", gsl_strerror(gs));
   out->phi = gsl_vector_get(sol, 0);
   out->phi_wall = gsl_vector_get(sol, 1);
   out->l = gsl_vector_get(sol, 2);
   out->chi2 = chi2;
-  out->dof = n - 3;
-  out->points = n;
-  out->weighted = w != NULL;
+  out->dof = fp->n - 3;
+  out->points = fp->n;
+  out->weighted = fp->w != NULL;
   out->iterations = (int)gsl_multifit_nlinear_niter(ws);
-  out->x_max = xmax;
-  const double scale = w ? 1.0 : chi2 / out->dof;
+  out->x_max = fp->xmax;
+  const double scale = fp->w ? 1.0 : chi2 / out->dof;
   for (int a = 0; a < 3; a++)
     for (int b = 0; b < 3; b++)
       out->cov[a][b] = gsl_matrix_get(cov, (size_t)a, (size_t)b) * scale;
@@ -412,38 +452,78 @@ int osp_wallfit_run(int n, const double *x, const double *phi, const double *err
   for (int a = 0; a < 3; a++)
     if (!(isfinite(out->cov[a][a]) && gsl_matrix_get(cov, (size_t)a, (size_t)a) > 0))
       undetermined = 1;
-  if (!isfinite(out->phi) || !isfinite(out->phi_wall) || !isfinite(out->l)) {
-    st = OSP_ERROR(OSP_EFAILED, "fit: the iteration ended on non-finite parameters");
-    goto done;
-  }
-  if (undetermined) {
-    st = OSP_ERROR(OSP_EFAILED,
-                   "fit: the parameters are not determined by these points (singular covariance; "
-                   "phi_wall = %g and phi = %g are too close for the layer width to matter?)",
-                   out->phi_wall, out->phi);
-    goto done;
-  }
-  if (!(out->l > 0)) {
-    st = OSP_ERROR(OSP_EFAILED,
-                   "fit: the layer width came out %g (not positive): these points show no "
-                   "wall layer the model can describe",
-                   out->l);
-    goto done;
-  }
+  if (!isfinite(out->phi) || !isfinite(out->phi_wall) || !isfinite(out->l))
+    return OSP_ERROR(OSP_EFAILED, "fit: the iteration ended on non-finite parameters");
+  if (undetermined)
+    return OSP_ERROR(OSP_EFAILED,
+                     "fit: the parameters are not determined by these points (singular covariance; "
+                     "phi_wall = %g and phi = %g are too close for the layer width to matter?)",
+                     out->phi_wall, out->phi);
+  if (!(out->l > 0))
+    return OSP_ERROR(OSP_EFAILED,
+                     "fit: the layer width came out %g (not positive): these points show no "
+                     "wall layer the model can describe",
+                     out->l);
   out->phi_err = sqrt(out->cov[0][0]);
   out->phi_wall_err = sqrt(out->cov[1][1]);
   out->l_err = sqrt(out->cov[2][2]);
-  out->layer_exceeds = out->l * xmax >= 1;
+  out->layer_exceeds = out->l * fp->xmax >= 1;
+  return OSP_OK;
+}
 
-done:
+/* Polish p0 with GSL's trust-region solver (analytic Jacobian) into out. */
+static int fit_polish(const fit_points *fp, double p0[3], osp_wallfit *out)
+{
+  fit_data fd = {(size_t)fp->n, fp->x, fp->phi};
+  gsl_multifit_nlinear_fdf fdf = {0};
+  fdf.f = model_f;
+  fdf.df = model_df;
+  fdf.fvv = NULL;
+  fdf.n = (size_t)fp->n;
+  fdf.p = 3;
+  fdf.params = &fd;
+  gsl_multifit_nlinear_parameters prm = gsl_multifit_nlinear_default_parameters();
+  gsl_multifit_nlinear_workspace *ws =
+      gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &prm, (size_t)fp->n, 3);
+  gsl_matrix *cov = gsl_matrix_alloc(3, 3);
+  int st;
+  if (!ws || !cov)
+    st = OSP_ERROR(OSP_ENOMEM, "fit: out of memory for the GSL workspace");
+  else {
+    st = fit_iterate(fp, &fdf, ws, p0);
+    if (!st) st = fit_result(fp, ws, cov, out);
+  }
   if (ws) gsl_multifit_nlinear_free(ws);
   if (cov) gsl_matrix_free(cov);
+  return st;
+}
+
+int osp_wallfit_run(int n, const double *x, const double *phi, const double *err, osp_wallfit *out)
+{
+  if (!out) return OSP_ERROR(OSP_EINVAL, "fit: NULL output");
+  memset(out, 0, sizeof *out);
+  if (!x || !phi) return OSP_ERROR(OSP_EINVAL, "fit: NULL data");
+  if (n < 4) return OSP_ERROR(OSP_EINVAL, "fit: %d point(s); 3 parameters need at least 4", n);
+  fit_points fp = {.n = n, .x = x, .phi = phi, .w = NULL};
+  OSP_TRY(check_points(n, x, phi, err, &fp.xmax));
+  OSP_TRY(check_distinct(n, x));
+  double *w = NULL;
+  if (err) {
+    w = malloc((size_t)n * sizeof *w);
+    if (!w) return OSP_ERROR(OSP_ENOMEM, "fit: out of memory");
+    for (int i = 0; i < n; i++)
+      w[i] = 1 / (err[i] * err[i]);
+  }
+  fp.w = w;
+  double p0[3];
+  fit_start(&fp, p0);
+  gsl_error_handler_t *old = gsl_set_error_handler_off();
+  int st = fit_polish(&fp, p0, out);
   free(w);
   gsl_set_error_handler(old);
   if (st) {
-    int keep = st;
     memset(out, 0, sizeof *out);
-    return keep;
+    return st;
   }
   return OSP_OK;
 }

@@ -218,16 +218,26 @@ static int gofr_ideal(size_t n, const double *z, const unsigned char *is_centre,
   return OSP_OK;
 }
 
-int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z, double lx,
-                     double ly, const osp_gofr_opts *o, osp_gofr *out)
-{
-  if (!out) return OSP_ERROR(OSP_EINVAL, "g(r): NULL output");
-  memset(out, 0, sizeof *out);
-  OSP_TRY(gofr_check(n, x, y, z, lx, ly, o));
-  const int nb = o->nbins;
-  const double rmax = o->rmax, dr = rmax / nb;
+/* The linked cells of one g(r): the grid, and the points sorted by cell (coordinates wrapped
+ * into the periodic box; cell = (cx ncy + cy) ncz + cz, so z runs are contiguous). */
+typedef struct gofr_grid {
+  int ncx, ncy, ncz;
+  double wx, wy, wz, zmin; /* cell widths; z of the grid's floor */
+  int rz;                  /* cells within rmax along z */
+  int offx[9], offy[9];    /* unique periodic cell offsets within rmax along x and y */
+  int nox, noy;
+  size_t ncell;
+  size_t *start;          /* points of cell c: start[c] .. start[c + 1] - 1 (ncell + 1) */
+  double *xs, *ys, *zs;   /* the points in cell order */
+  unsigned char *cen;     /* 1: a centre (z in the slab), in cell order */
+  size_t *cellof;         /* cell of each point, input order */
+  unsigned char *cen_in;  /* 1: a centre, input order */
+} gofr_grid;
 
-  /* ---- linked cells: edge >= rmax/2, grown if the grid would dwarf the point count */
+/* Grid for n points of height z in an lx x ly periodic box: edge >= rmax/2, grown if the grid
+ * would dwarf the point count. */
+static int grid_plan(size_t n, const double *z, double lx, double ly, double rmax, gofr_grid *gr)
+{
   double zmin = z[0], zmax = z[0];
   for (size_t i = 1; i < n; i++) {
     if (z[i] < zmin) zmin = z[i];
@@ -246,74 +256,84 @@ int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z
     if ((double)ncx * ncy * ncz <= 2.0 * (double)n + 64) break;
     cw *= 1.25;
   }
-  const double wx = lx / ncx, wy = ly / ncy, wz = zext > 0 ? zext / ncz : cw;
-  const int rx = (int)ceil(rmax / wx - 1e-12), ry = (int)ceil(rmax / wy - 1e-12),
-            rz = (int)ceil(rmax / wz - 1e-12);
-  int offx[9], offy[9];
+  gr->ncx = ncx;
+  gr->ncy = ncy;
+  gr->ncz = ncz;
+  gr->zmin = zmin;
+  gr->wx = lx / ncx;
+  gr->wy = ly / ncy;
+  gr->wz = zext > 0 ? zext / ncz : cw;
+  const int rx = (int)ceil(rmax / gr->wx - 1e-12), ry = (int)ceil(rmax / gr->wy - 1e-12);
+  gr->rz = (int)ceil(rmax / gr->wz - 1e-12);
   if (rx > 4 || ry > 4) return OSP_ERROR(OSP_EFAILED, "g(r): internal cell range error");
-  const int nox = cell_offsets(ncx, rx, offx), noy = cell_offsets(ncy, ry, offy);
-  const size_t ncell = (size_t)ncx * ncy * ncz;
+  gr->nox = cell_offsets(ncx, rx, gr->offx);
+  gr->noy = cell_offsets(ncy, ry, gr->offy);
+  gr->ncell = (size_t)ncx * ncy * ncz;
+  return OSP_OK;
+}
 
-  size_t *start = osp_alloc(ncell + 1, sizeof *start);
-  size_t *cellof = osp_alloc(n, sizeof *cellof);
-  double *xs = osp_alloc(n, sizeof *xs), *ys = osp_alloc(n, sizeof *ys),
-         *zs = osp_alloc(n, sizeof *zs);
-  unsigned char *cen = osp_alloc(n, 1), *cen_in = osp_alloc(n, 1);
-  int nthreads = 1;
-#ifdef _OPENMP
-  nthreads = omp_get_max_threads();
-#endif
-  const size_t stride = osp_padded_count((size_t)nb + 1, sizeof(uint64_t)); /* + spill bin */
-  uint64_t *hist = osp_alloc((size_t)nthreads * stride, sizeof *hist);
-  out->r = osp_alloc((size_t)nb, sizeof(double));
-  out->g = osp_alloc((size_t)nb, sizeof(double));
-  out->count = osp_alloc((size_t)nb, sizeof(double));
-  out->ideal = osp_alloc((size_t)nb, sizeof(double));
-  int st = OSP_OK;
-  if (!start || !cellof || !xs || !ys || !zs || !cen || !cen_in || !hist || !out->r || !out->g ||
-      !out->count || !out->ideal) {
-    st = OSP_ERROR(OSP_ENOMEM, "g(r): out of memory for %zu points", n);
-    goto done;
-  }
+static void grid_free(gofr_grid *gr)
+{
+  osp_free(&gr->start);
+  osp_free(&gr->cellof);
+  osp_free(&gr->xs);
+  osp_free(&gr->ys);
+  osp_free(&gr->zs);
+  osp_free(&gr->cen);
+  osp_free(&gr->cen_in);
+}
 
-  /* bin (counting sort by cell; z runs are contiguous: cell = (cx ncy + cy) ncz + cz) */
-  size_t ncen = 0;
+/* Bin the points (a counting sort by cell) and mark the centres, those with z in the slab
+ * [zlo, zhi]; their number into *ncen. */
+static int grid_fill(gofr_grid *gr, size_t n, const double *x, const double *y, const double *z,
+                     double lx, double ly, const osp_gofr_opts *o, size_t *ncen)
+{
+  const int ncx = gr->ncx, ncy = gr->ncy, ncz = gr->ncz;
+  *ncen = 0;
   for (size_t i = 0; i < n; i++) {
     double xw = wrap01(x[i], lx), yw = wrap01(y[i], ly);
-    int cx = (int)(xw / wx), cy = (int)(yw / wy), cz = (int)((z[i] - zmin) / wz);
+    int cx = (int)(xw / gr->wx), cy = (int)(yw / gr->wy), cz = (int)((z[i] - gr->zmin) / gr->wz);
     if (cx >= ncx) cx = ncx - 1;
     if (cy >= ncy) cy = ncy - 1;
     if (cz >= ncz) cz = ncz - 1;
     if (cz < 0) cz = 0;
-    cellof[i] = ((size_t)cx * ncy + cy) * ncz + cz;
-    start[cellof[i] + 1]++;
-    cen_in[i] = z[i] >= o->zlo && z[i] <= o->zhi;
-    ncen += cen_in[i];
+    gr->cellof[i] = ((size_t)cx * ncy + cy) * ncz + cz;
+    gr->start[gr->cellof[i] + 1]++;
+    gr->cen_in[i] = z[i] >= o->zlo && z[i] <= o->zhi;
+    *ncen += gr->cen_in[i];
   }
-  if (ncen == 0) {
-    st = OSP_ERROR(OSP_EINVAL, "g(r): no point lies in the slab [%g, %g]", o->zlo, o->zhi);
-    goto done;
+  if (*ncen == 0)
+    return OSP_ERROR(OSP_EINVAL, "g(r): no point lies in the slab [%g, %g]", o->zlo, o->zhi);
+  for (size_t c = 0; c < gr->ncell; c++)
+    gr->start[c + 1] += gr->start[c];
+  size_t *fill = osp_alloc(gr->ncell, sizeof *fill);
+  if (!fill) return OSP_ERROR(OSP_ENOMEM, "g(r): out of memory for %zu cells", gr->ncell);
+  memcpy(fill, gr->start, gr->ncell * sizeof *fill);
+  for (size_t i = 0; i < n; i++) {
+    size_t j = fill[gr->cellof[i]]++;
+    gr->xs[j] = wrap01(x[i], lx);
+    gr->ys[j] = wrap01(y[i], ly);
+    gr->zs[j] = z[i];
+    gr->cen[j] = gr->cen_in[i];
   }
-  for (size_t c = 0; c < ncell; c++)
-    start[c + 1] += start[c];
-  {
-    size_t *fill = osp_alloc(ncell, sizeof *fill);
-    if (!fill) {
-      st = OSP_ERROR(OSP_ENOMEM, "g(r): out of memory for %zu cells", ncell);
-      goto done;
-    }
-    memcpy(fill, start, ncell * sizeof *fill);
-    for (size_t i = 0; i < n; i++) {
-      size_t j = fill[cellof[i]]++;
-      xs[j] = wrap01(x[i], lx);
-      ys[j] = wrap01(y[i], ly);
-      zs[j] = z[i];
-      cen[j] = cen_in[i];
-    }
-    osp_free(&fill);
-  }
+  osp_free(&fill);
+  return OSP_OK;
+}
 
-  /* ---- pair counts */
+/* Pair counts of every centre with every point within rmax (minimum image in x and y) into
+ * nb bins of width rmax / nb, one histogram of `stride` counts per thread (bin nb: the spill
+ * bin of pairs beyond rmax).  The centre meets itself once at r = 0. */
+static void pair_counts(const gofr_grid *gr, double lx, double ly, double rmax, int nb,
+                        uint64_t *hist, size_t stride)
+{
+  const int ncx = gr->ncx, ncy = gr->ncy, ncz = gr->ncz, rz = gr->rz;
+  const int nox = gr->nox, noy = gr->noy;
+  const int *offx = gr->offx, *offy = gr->offy;
+  const size_t ncell = gr->ncell;
+  const size_t *start = gr->start;
+  const double *xs = gr->xs, *ys = gr->ys, *zs = gr->zs;
+  const unsigned char *cen = gr->cen;
+  const double dr = rmax / nb;
   const double rmax2 = rmax * rmax, idr = 1.0 / dr, ilx = 1.0 / lx, ily = 1.0 / ly,
                dnb = (double)nb;
 #pragma omp parallel
@@ -338,8 +358,7 @@ int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z
             const size_t base = ((size_t)nx * ncy + ny) * ncz;
             const size_t jb = start[base + z0], je = start[base + z1 + 1];
             /* bin indices of a block in a branch-free (vectorised) loop, pairs beyond rmax going
-             * to the spill bin nb; then the histogram increments.  The centre meets itself once
-             * at r = 0: removed from bin 0 after the loop. */
+             * to the spill bin nb; then the histogram increments */
             for (size_t j0 = jb; j0 < je; j0 += GOFR_BLOCK) {
               const int m = je - j0 < GOFR_BLOCK ? (int)(je - j0) : GOFR_BLOCK;
               int kb[GOFR_BLOCK];
@@ -360,6 +379,16 @@ int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z
       }
     }
   }
+}
+
+/* g(r) = count / ideal on the histogram of pair counts (the self pairs at r = 0 removed) and
+ * the run's description, into out. */
+static int gofr_finish(size_t n, const double *z, double lx, double ly, const osp_gofr_opts *o,
+                       const gofr_grid *gr, size_t ncen, const uint64_t *hist, int nthreads,
+                       size_t stride, osp_gofr *out)
+{
+  const int nb = o->nbins;
+  const double rmax = o->rmax, dr = rmax / nb;
   for (int k = 0; k < nb; k++) {
     uint64_t s = 0;
     for (int t = 0; t < nthreads; t++)
@@ -367,10 +396,8 @@ int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z
     if (k == 0) s -= ncen; /* every centre met itself at r = 0 */
     out->count[k] = (double)s / (double)ncen;
   }
-
-  /* ---- normalisation by the profile of an uncorrelated bed */
-  st = gofr_ideal(n, z, cen_in, ncen, o, lx * ly, out->ideal);
-  if (st) goto done;
+  /* normalisation by the profile of an uncorrelated bed */
+  OSP_TRY(gofr_ideal(n, z, gr->cen_in, ncen, o, lx * ly, out->ideal));
   for (int k = 0; k < nb; k++) {
     out->r[k] = (k + 0.5) * dr;
     out->g[k] = out->ideal[k] > 0 ? out->count[k] / out->ideal[k] : 0.0;
@@ -385,15 +412,48 @@ int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z
   out->zlo = o->zlo;
   out->zhi = o->zhi;
   out->n_bulk = (double)ncen / (lx * ly * (o->zhi - o->zlo));
+  return OSP_OK;
+}
 
-done:
-  osp_free(&start);
-  osp_free(&cellof);
-  osp_free(&xs);
-  osp_free(&ys);
-  osp_free(&zs);
-  osp_free(&cen);
-  osp_free(&cen_in);
+int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z, double lx,
+                     double ly, const osp_gofr_opts *o, osp_gofr *out)
+{
+  if (!out) return OSP_ERROR(OSP_EINVAL, "g(r): NULL output");
+  memset(out, 0, sizeof *out);
+  OSP_TRY(gofr_check(n, x, y, z, lx, ly, o));
+  const int nb = o->nbins;
+  gofr_grid gr;
+  memset(&gr, 0, sizeof gr);
+  OSP_TRY(grid_plan(n, z, lx, ly, o->rmax, &gr));
+
+  gr.start = osp_alloc(gr.ncell + 1, sizeof *gr.start);
+  gr.cellof = osp_alloc(n, sizeof *gr.cellof);
+  gr.xs = osp_alloc(n, sizeof *gr.xs);
+  gr.ys = osp_alloc(n, sizeof *gr.ys);
+  gr.zs = osp_alloc(n, sizeof *gr.zs);
+  gr.cen = osp_alloc(n, 1);
+  gr.cen_in = osp_alloc(n, 1);
+  int nthreads = 1;
+#ifdef _OPENMP
+  nthreads = omp_get_max_threads();
+#endif
+  const size_t stride = osp_padded_count((size_t)nb + 1, sizeof(uint64_t)); /* + spill bin */
+  uint64_t *hist = osp_alloc((size_t)nthreads * stride, sizeof *hist);
+  out->r = osp_alloc((size_t)nb, sizeof(double));
+  out->g = osp_alloc((size_t)nb, sizeof(double));
+  out->count = osp_alloc((size_t)nb, sizeof(double));
+  out->ideal = osp_alloc((size_t)nb, sizeof(double));
+  int st = OSP_OK;
+  size_t ncen = 0;
+  if (!gr.start || !gr.cellof || !gr.xs || !gr.ys || !gr.zs || !gr.cen || !gr.cen_in || !hist ||
+      !out->r || !out->g || !out->count || !out->ideal)
+    st = OSP_ERROR(OSP_ENOMEM, "g(r): out of memory for %zu points", n);
+  if (!st) st = grid_fill(&gr, n, x, y, z, lx, ly, o, &ncen);
+  if (!st) {
+    pair_counts(&gr, lx, ly, o->rmax, nb, hist, stride);
+    st = gofr_finish(n, z, lx, ly, o, &gr, ncen, hist, nthreads, stride, out);
+  }
+  grid_free(&gr);
   osp_free(&hist);
   if (st) osp_gofr_free(out);
   return st;

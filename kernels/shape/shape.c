@@ -311,16 +311,10 @@ static int principal_axes(const double I[3][3], int n, const double (*cb)[3], do
   return OSP_OK;
 }
 
-int osp_shape_from_spheres(osp_shape *s, const char *name, int n, const double (*c)[3],
-                           const double *r)
+/* The spheres with positive radius, in their order, into cc and rr; returns their number. */
+static int positive_spheres(int n, const double (*c)[3], const double *r, double (*cc)[3],
+                            double *rr)
 {
-  if (!s) return OSP_ERROR(OSP_EINVAL, "shape: no output");
-  int np = 0;
-  OSP_TRY(check_spheres(n, c, r, &np));
-  osp_shape t;
-  memset(&t, 0, sizeof t);
-  snprintf(t.name, sizeof t.name, "%s", name && name[0] ? name : "shape");
-  double cc[OSP_SHAPE_MAX][3], rr[OSP_SHAPE_MAX];
   int m = 0;
   for (int i = 0; i < n; i++) {
     if (!(r[i] > 0)) continue;
@@ -328,8 +322,14 @@ int osp_shape_from_spheres(osp_shape *s, const char *name, int n, const double (
     rr[m] = r[i];
     m++;
   }
-  /* moments about the r^3-weighted centroid (well conditioned) */
-  double p[3] = {0, 0, 0}, w = 0, rmax = 0;
+  return m;
+}
+
+/* The r^3-weighted centroid p of the centres (the well-conditioned origin of the moments). */
+static void cube_weighted_centroid(int m, const double (*cc)[3], const double *rr, double p[3])
+{
+  double w = 0, rmax = 0;
+  p[0] = p[1] = p[2] = 0;
   for (int i = 0; i < m; i++)
     if (rr[i] > rmax) rmax = rr[i];
   for (int i = 0; i < m; i++) {
@@ -340,21 +340,111 @@ int osp_shape_from_spheres(osp_shape *s, const char *name, int n, const double (
   }
   for (int k = 0; k < 3; k++)
     p[k] /= w;
+}
+
+/* From the union moments about p: the centre of mass relative to p (g) and the inertia tensor
+ * per unit mass about it (I). */
+static void central_inertia(const osp_moments *mo, double g[3], double I[3][3])
+{
+  const double V = mo->volume;
+  double Sc[3][3];
+  for (int a = 0; a < 3; a++)
+    g[a] = mo->first[a] / V;
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++)
+      Sc[a][b] = mo->second[a][b] - V * g[a] * g[b];
+  double tr = Sc[0][0] + Sc[1][1] + Sc[2][2];
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++)
+      I[a][b] = ((a == b ? tr : 0.0) - Sc[a][b]) / V;
+}
+
+/* Rounding noise (a few ulps of the size) becomes an exact zero, so that symmetric shapes
+ * come out exactly symmetric; this moves nothing by more than 1e-15 of the size.  Acts on the
+ * principal-frame centres of t, the input-frame centre of mass com (p: the centroid it was
+ * measured from) and the axes ax. */
+static void snap_to_zero(osp_shape *t, double com[3], const double p[3], double ax[3][3])
+{
+  const int m = t->n;
+  double size = 0;
+  for (int i = 0; i < m; i++) {
+    double q = sqrt(osp_dot3(t->c[i], t->c[i])) + t->r[i];
+    if (q > size) size = q;
+  }
+  for (int i = 0; i < m; i++)
+    for (int k = 0; k < 3; k++)
+      if (fabs(t->c[i][k]) <= 8.0 * DBL_EPSILON * size) t->c[i][k] = 0;
+  for (int k = 0; k < 3; k++) {
+    if (fabs(com[k]) <= 8.0 * DBL_EPSILON * (size + fabs(p[k]))) com[k] = 0;
+    for (int j = 0; j < 3; j++)
+      if (fabs(ax[k][j]) <= 8.0 * DBL_EPSILON) ax[k][j] = 0;
+  }
+}
+
+/* d_volume, d_bounding and the extents of t (volume and principal-frame spheres set). */
+static void shape_sizes(osp_shape *t)
+{
+  const int m = t->n;
+  t->d_volume = cbrt(6.0 * t->volume / OSP_PI);
+  double rb = 0;
+  for (int i = 0; i < m; i++) {
+    double q = sqrt(osp_dot3(t->c[i], t->c[i])) + t->r[i];
+    if (q > rb) rb = q;
+  }
+  t->d_bounding = 2.0 * rb;
+  for (int k = 0; k < 3; k++) {
+    double hi = -INFINITY, lo = INFINITY;
+    for (int i = 0; i < m; i++) {
+      if (t->c[i][k] + t->r[i] > hi) hi = t->c[i][k] + t->r[i];
+      if (t->c[i][k] - t->r[i] < lo) lo = t->c[i][k] - t->r[i];
+    }
+    t->extent[k] = hi - lo;
+  }
+}
+
+/* Aspect ratio about the principal axis with the most isolated moment (lam: the principal
+ * moments, ascending): its extent over the diameter of the equal-area silhouette. */
+static void shape_aspect(osp_shape *t, const double lam[3])
+{
+  double tol = DEGENERATE * fabs(lam[2]);
+  if (lam[1] - lam[0] <= tol && lam[2] - lam[1] <= tol) {
+    t->symmetry_axis = -1;
+    t->aspect_ratio = 1.0;
+    return;
+  }
+  int k = (lam[1] - lam[0] <= lam[2] - lam[1]) ? 2 : 0;
+  int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+  double xy[OSP_SHAPE_MAX][2];
+  for (int i = 0; i < t->n; i++) {
+    xy[i][0] = t->c[i][k1];
+    xy[i][1] = t->c[i][k2];
+  }
+  double A = disc_union_area(t->n, (const double(*)[2])xy, t->r);
+  t->symmetry_axis = k;
+  t->aspect_ratio = t->extent[k] / (2.0 * sqrt(A / OSP_PI));
+}
+
+int osp_shape_from_spheres(osp_shape *s, const char *name, int n, const double (*c)[3],
+                           const double *r)
+{
+  if (!s) return OSP_ERROR(OSP_EINVAL, "shape: no output");
+  int np = 0;
+  OSP_TRY(check_spheres(n, c, r, &np));
+  osp_shape t;
+  memset(&t, 0, sizeof t);
+  snprintf(t.name, sizeof t.name, "%s", name && name[0] ? name : "shape");
+  double cc[OSP_SHAPE_MAX][3], rr[OSP_SHAPE_MAX];
+  const int m = positive_spheres(n, c, r, cc, rr);
+  /* moments about the r^3-weighted centroid (well conditioned) */
+  double p[3];
+  cube_weighted_centroid(m, (const double(*)[3])cc, rr, p);
   osp_moments mo;
   osp_union_opts opt = {.rel_tol = SHAPE_REL_TOL};
   OSP_TRY(osp_union_moments_ex(m, (const double(*)[3])cc, rr, p, &opt, &mo, NULL));
   double V = mo.volume;
   if (!(V > 0)) return OSP_ERROR(OSP_EFAILED, "shape: union volume %g is not positive", V);
-  double g[3], Sc[3][3], I[3][3];
-  for (int a = 0; a < 3; a++)
-    g[a] = mo.first[a] / V;
-  for (int a = 0; a < 3; a++)
-    for (int b = 0; b < 3; b++)
-      Sc[a][b] = mo.second[a][b] - V * g[a] * g[b];
-  double tr = Sc[0][0] + Sc[1][1] + Sc[2][2];
-  for (int a = 0; a < 3; a++)
-    for (int b = 0; b < 3; b++)
-      I[a][b] = ((a == b ? tr : 0.0) - Sc[a][b]) / V;
+  double g[3], I[3][3];
+  central_inertia(&mo, g, I);
   double com[3], cb[OSP_SHAPE_MAX][3];
   for (int k = 0; k < 3; k++)
     com[k] = p[k] + g[k];
@@ -370,21 +460,7 @@ int osp_shape_from_spheres(osp_shape *s, const char *name, int n, const double (
       t.c[i][k] = osp_dot3(ax[k], cb[i]);
     t.r[i] = rr[i];
   }
-  /* rounding noise (a few ulps of the size) becomes an exact zero, so that symmetric shapes
-   * come out exactly symmetric; this moves nothing by more than 1e-15 of the size */
-  double size = 0;
-  for (int i = 0; i < m; i++) {
-    double q = sqrt(osp_dot3(t.c[i], t.c[i])) + t.r[i];
-    if (q > size) size = q;
-  }
-  for (int i = 0; i < m; i++)
-    for (int k = 0; k < 3; k++)
-      if (fabs(t.c[i][k]) <= 8.0 * DBL_EPSILON * size) t.c[i][k] = 0;
-  for (int k = 0; k < 3; k++) {
-    if (fabs(com[k]) <= 8.0 * DBL_EPSILON * (size + fabs(p[k]))) com[k] = 0;
-    for (int j = 0; j < 3; j++)
-      if (fabs(ax[k][j]) <= 8.0 * DBL_EPSILON) ax[k][j] = 0;
-  }
+  snap_to_zero(&t, com, p, ax);
   t.volume = V;
   t.volume_err = mo.abs_err;
   for (int k = 0; k < 3; k++) {
@@ -393,38 +469,8 @@ int osp_shape_from_spheres(osp_shape *s, const char *name, int n, const double (
     for (int j = 0; j < 3; j++)
       t.axes[k][j] = ax[k][j];
   }
-  t.d_volume = cbrt(6.0 * V / OSP_PI);
-  double rb = 0;
-  for (int i = 0; i < m; i++) {
-    double q = sqrt(osp_dot3(t.c[i], t.c[i])) + t.r[i];
-    if (q > rb) rb = q;
-  }
-  t.d_bounding = 2.0 * rb;
-  for (int k = 0; k < 3; k++) {
-    double hi = -INFINITY, lo = INFINITY;
-    for (int i = 0; i < m; i++) {
-      if (t.c[i][k] + t.r[i] > hi) hi = t.c[i][k] + t.r[i];
-      if (t.c[i][k] - t.r[i] < lo) lo = t.c[i][k] - t.r[i];
-    }
-    t.extent[k] = hi - lo;
-  }
-  /* aspect ratio about the principal axis with the most isolated moment */
-  double tol = DEGENERATE * fabs(lam[2]);
-  if (lam[1] - lam[0] <= tol && lam[2] - lam[1] <= tol) {
-    t.symmetry_axis = -1;
-    t.aspect_ratio = 1.0;
-  } else {
-    int k = (lam[1] - lam[0] <= lam[2] - lam[1]) ? 2 : 0;
-    int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
-    double xy[OSP_SHAPE_MAX][2];
-    for (int i = 0; i < m; i++) {
-      xy[i][0] = t.c[i][k1];
-      xy[i][1] = t.c[i][k2];
-    }
-    double A = disc_union_area(m, (const double(*)[2])xy, t.r);
-    t.symmetry_axis = k;
-    t.aspect_ratio = t.extent[k] / (2.0 * sqrt(A / OSP_PI));
-  }
+  shape_sizes(&t);
+  shape_aspect(&t, lam);
   *s = t;
   return OSP_OK;
 }
@@ -641,6 +687,144 @@ static int ellipsoid_spheres(const double ax[3], int n, double (*c)[3], double *
   return OSP_OK;
 }
 
+/* The spheres of one preset: into c, r and *n, from the checked arguments a (name: the
+ * preset's name, for trimer-smooth's). */
+typedef int preset_fn(const osp_preset_args *a, const char *name, double (*c)[3], double *r,
+                      int *n);
+
+static int preset_sphere(const osp_preset_args *a, const char *name, double (*c)[3], double *r,
+                         int *n)
+{
+  (void)name;
+  memset(c[0], 0, sizeof c[0]);
+  r[0] = a->a;
+  *n = 1;
+  return OSP_OK;
+}
+
+/* trimer, and trimer-smooth: the trimer with a.n (default 1) more spheres along each edge */
+static int preset_trimer(const osp_preset_args *a, const char *name, double (*c)[3], double *r,
+                         int *n)
+{
+  const double R = a->a;
+  double t[3][3];
+  OSP_TRY(trimer_centres(a, t));
+  for (int i = 0; i < 3; i++) {
+    memcpy(c[i], t[i], sizeof t[i]);
+    r[i] = R;
+  }
+  *n = 3;
+  if (name[6] != '-') return OSP_OK;
+  int m = a->n > 0 ? a->n : 1;
+  if (3 + 3 * m > OSP_SHAPE_MAX)
+    return OSP_ERROR(OSP_ERANGE, "trimer-smooth: %d extra spheres per edge: at most %d", m,
+                     (OSP_SHAPE_MAX - 3) / 3);
+  static const int edge[3][2] = {{0, 1}, {1, 2}, {2, 0}};
+  for (int e = 0; e < 3; e++)
+    for (int k = 1; k <= m; k++) {
+      double f = (double)k / (m + 1);
+      for (int q = 0; q < 3; q++)
+        c[*n][q] = t[edge[e][0]][q] + f * (t[edge[e][1]][q] - t[edge[e][0]][q]);
+      r[*n] = R;
+      (*n)++;
+    }
+  return OSP_OK;
+}
+
+static int preset_ring(const osp_preset_args *a, const char *name, double (*c)[3], double *r,
+                       int *n)
+{
+  (void)name;
+  const double R = a->a;
+  int m = a->n > 0 ? a->n : 6;
+  if (m > OSP_SHAPE_MAX)
+    return OSP_ERROR(OSP_ERANGE, "ring: %d spheres: at most %d", m, OSP_SHAPE_MAX);
+  if (!(a->delta >= 0 && a->delta <= 2.0 / sqrt(3.0) + 1e-12))
+    return OSP_ERROR(OSP_ERANGE,
+                     "ring: delta %g is outside [0, 2/sqrt(3) = 1.1547] (adjacent centres "
+                     "sqrt(3) delta a apart; at the upper end they touch)",
+                     a->delta);
+  double sd = sqrt(3.0) * a->delta * R;
+  double rad = m > 1 ? 0.5 * sd / sin(OSP_PI / m) : 0;
+  for (int i = 0; i < m; i++) {
+    double t = 2.0 * OSP_PI * i / m;
+    c[i][0] = rad * cos(t);
+    c[i][1] = rad * sin(t);
+    c[i][2] = 0;
+    r[i] = R;
+  }
+  *n = m;
+  return OSP_OK;
+}
+
+static int preset_spheroid(const osp_preset_args *a, const char *name, double (*c)[3],
+                           double *r, int *n)
+{
+  (void)name;
+  const double R = a->a;
+  int m = a->n > 0 ? a->n : 9;
+  if (m > OSP_SHAPE_MAX)
+    return OSP_ERROR(OSP_ERANGE, "spheroid: %d spheres: at most %d", m, OSP_SHAPE_MAX);
+  if (!(a->aspect >= 1 && a->aspect <= 100))
+    return OSP_ERROR(OSP_ERANGE, "spheroid: aspect %g is outside [1, 100] (prolate: long/short)",
+                     a->aspect);
+  return spheroid_spheres(a->aspect * R, R, m, c, r, 2, "spheroid", n);
+}
+
+static int preset_ellipsoid(const osp_preset_args *a, const char *name, double (*c)[3],
+                            double *r, int *n)
+{
+  (void)name;
+  const double R = a->a;
+  int m = a->n > 0 ? a->n : 19;
+  if (m > OSP_SHAPE_MAX)
+    return OSP_ERROR(OSP_ERANGE, "ellipsoid: %d spheres: at most %d", m, OSP_SHAPE_MAX);
+  double ax[3];
+  if (a->axes[0] == 0 && a->axes[1] == 0 && a->axes[2] == 0) {
+    ax[0] = 1.5 * R;
+    ax[1] = 1.25 * R;
+    ax[2] = R;
+  } else {
+    for (int k = 0; k < 3; k++) {
+      if (!(a->axes[k] > 0 && isfinite(a->axes[k])))
+        return OSP_ERROR(OSP_ERANGE, "ellipsoid: semi-axis %d = %g must be positive", k,
+                         a->axes[k]);
+      ax[k] = a->axes[k];
+    }
+  }
+  return ellipsoid_spheres(ax, m, c, r, n);
+}
+
+static int preset_touching_trimer(const osp_preset_args *a, const char *name, double (*c)[3],
+                                  double *r, int *n)
+{
+  (void)name;
+  const double R = a->a;
+  double h = 35.0 * OSP_PI / 180.0, d = 4.0 * R / 3.0;
+  memset(c, 0, 3 * sizeof c[0]);
+  r[0] = R;
+  c[1][0] = d * cos(h);
+  c[1][1] = d * sin(h);
+  c[2][0] = d * cos(h);
+  c[2][1] = -d * sin(h);
+  r[1] = r[2] = R / 3.0;
+  *n = 3;
+  return OSP_OK;
+}
+
+static const struct {
+  const char *name;
+  preset_fn *make;
+} presets[] = {
+    {"sphere", preset_sphere},
+    {"trimer", preset_trimer},
+    {"trimer-smooth", preset_trimer},
+    {"ring", preset_ring},
+    {"spheroid", preset_spheroid},
+    {"ellipsoid", preset_ellipsoid},
+    {"touching-trimer", preset_touching_trimer},
+};
+
 int osp_shape_preset(osp_shape *s, const char *name, const osp_preset_args *args)
 {
   if (!s || !name) return OSP_ERROR(OSP_EINVAL, "shape preset: missing argument");
@@ -652,95 +836,14 @@ int osp_shape_preset(osp_shape *s, const char *name, const osp_preset_args *args
   if (!(a.a > 0 && isfinite(a.a)))
     return OSP_ERROR(OSP_ERANGE, "shape preset '%s': sphere radius a = %g must be positive", name,
                      a.a);
-  double c[OSP_SHAPE_MAX][3], r[OSP_SHAPE_MAX];
-  int n = 0;
-  const double R = a.a;
-  if (strcmp(name, "sphere") == 0) {
-    memset(c[0], 0, sizeof c[0]);
-    r[0] = R;
-    n = 1;
-  } else if (strcmp(name, "trimer") == 0 || strcmp(name, "trimer-smooth") == 0) {
-    double t[3][3];
-    OSP_TRY(trimer_centres(&a, t));
-    for (int i = 0; i < 3; i++) {
-      memcpy(c[i], t[i], sizeof t[i]);
-      r[i] = R;
-    }
-    n = 3;
-    if (name[6] == '-') {
-      int m = a.n > 0 ? a.n : 1;
-      if (3 + 3 * m > OSP_SHAPE_MAX)
-        return OSP_ERROR(OSP_ERANGE, "trimer-smooth: %d extra spheres per edge: at most %d", m,
-                         (OSP_SHAPE_MAX - 3) / 3);
-      static const int edge[3][2] = {{0, 1}, {1, 2}, {2, 0}};
-      for (int e = 0; e < 3; e++)
-        for (int k = 1; k <= m; k++) {
-          double f = (double)k / (m + 1);
-          for (int q = 0; q < 3; q++)
-            c[n][q] = t[edge[e][0]][q] + f * (t[edge[e][1]][q] - t[edge[e][0]][q]);
-          r[n] = R;
-          n++;
-        }
-    }
-  } else if (strcmp(name, "ring") == 0) {
-    int m = a.n > 0 ? a.n : 6;
-    if (m > OSP_SHAPE_MAX)
-      return OSP_ERROR(OSP_ERANGE, "ring: %d spheres: at most %d", m, OSP_SHAPE_MAX);
-    if (!(a.delta >= 0 && a.delta <= 2.0 / sqrt(3.0) + 1e-12))
-      return OSP_ERROR(OSP_ERANGE,
-                       "ring: delta %g is outside [0, 2/sqrt(3) = 1.1547] (adjacent centres "
-                       "sqrt(3) delta a apart; at the upper end they touch)",
-                       a.delta);
-    double sd = sqrt(3.0) * a.delta * R;
-    double rad = m > 1 ? 0.5 * sd / sin(OSP_PI / m) : 0;
-    for (int i = 0; i < m; i++) {
-      double t = 2.0 * OSP_PI * i / m;
-      c[i][0] = rad * cos(t);
-      c[i][1] = rad * sin(t);
-      c[i][2] = 0;
-      r[i] = R;
-    }
-    n = m;
-  } else if (strcmp(name, "spheroid") == 0) {
-    int m = a.n > 0 ? a.n : 9;
-    if (m > OSP_SHAPE_MAX)
-      return OSP_ERROR(OSP_ERANGE, "spheroid: %d spheres: at most %d", m, OSP_SHAPE_MAX);
-    if (!(a.aspect >= 1 && a.aspect <= 100))
-      return OSP_ERROR(OSP_ERANGE, "spheroid: aspect %g is outside [1, 100] (prolate: long/short)",
-                       a.aspect);
-    OSP_TRY(spheroid_spheres(a.aspect * R, R, m, c, r, 2, "spheroid", &n));
-  } else if (strcmp(name, "ellipsoid") == 0) {
-    int m = a.n > 0 ? a.n : 19;
-    if (m > OSP_SHAPE_MAX)
-      return OSP_ERROR(OSP_ERANGE, "ellipsoid: %d spheres: at most %d", m, OSP_SHAPE_MAX);
-    double ax[3];
-    if (a.axes[0] == 0 && a.axes[1] == 0 && a.axes[2] == 0) {
-      ax[0] = 1.5 * R;
-      ax[1] = 1.25 * R;
-      ax[2] = R;
-    } else {
-      for (int k = 0; k < 3; k++) {
-        if (!(a.axes[k] > 0 && isfinite(a.axes[k])))
-          return OSP_ERROR(OSP_ERANGE, "ellipsoid: semi-axis %d = %g must be positive", k,
-                           a.axes[k]);
-        ax[k] = a.axes[k];
-      }
-    }
-    OSP_TRY(ellipsoid_spheres(ax, m, c, r, &n));
-  } else if (strcmp(name, "touching-trimer") == 0) {
-    double h = 35.0 * OSP_PI / 180.0, d = 4.0 * R / 3.0;
-    memset(c, 0, 3 * sizeof c[0]);
-    r[0] = R;
-    c[1][0] = d * cos(h);
-    c[1][1] = d * sin(h);
-    c[2][0] = d * cos(h);
-    c[2][1] = -d * sin(h);
-    r[1] = r[2] = R / 3.0;
-    n = 3;
-  } else {
-    return OSP_ERROR(OSP_EINVAL, "unknown shape preset '%s' (known: %s)", name, preset_names);
+  for (size_t k = 0; k < sizeof presets / sizeof presets[0]; k++) {
+    if (strcmp(name, presets[k].name) != 0) continue;
+    double c[OSP_SHAPE_MAX][3], r[OSP_SHAPE_MAX];
+    int n = 0;
+    OSP_TRY(presets[k].make(&a, name, c, r, &n));
+    return osp_shape_from_spheres(s, name, n, (const double(*)[3])c, r);
   }
-  return osp_shape_from_spheres(s, name, n, (const double(*)[3])c, r);
+  return OSP_ERROR(OSP_EINVAL, "unknown shape preset '%s' (known: %s)", name, preset_names);
 }
 
 int osp_shape_scale_to_volume(osp_shape *s, double volume)

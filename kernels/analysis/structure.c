@@ -227,11 +227,11 @@ typedef struct gofr_grid {
   int offx[9], offy[9];    /* unique periodic cell offsets within rmax along x and y */
   int nox, noy;
   size_t ncell;
-  size_t *start;          /* points of cell c: start[c] .. start[c + 1] - 1 (ncell + 1) */
-  double *xs, *ys, *zs;   /* the points in cell order */
-  unsigned char *cen;     /* 1: a centre (z in the slab), in cell order */
-  size_t *cellof;         /* cell of each point, input order */
-  unsigned char *cen_in;  /* 1: a centre, input order */
+  size_t *start;         /* points of cell c: start[c] .. start[c + 1] - 1 (ncell + 1) */
+  double *xs, *ys, *zs;  /* the points in cell order */
+  unsigned char *cen;    /* 1: a centre (z in the slab), in cell order */
+  size_t *cellof;        /* cell of each point, input order */
+  unsigned char *cen_in; /* 1: a centre, input order */
 } gofr_grid;
 
 /* Grid for n points of height z in an lx x ly periodic box: edge >= rmax/2, grown if the grid

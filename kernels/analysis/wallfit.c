@@ -148,8 +148,8 @@ static int parse_header(const csv_line *l, const char *origin, csv_header *h)
                      "optionally phi_err)",
                      origin, l->no, (int)(l->ce[c] - l->cs[c]), l->cs[c]);
     else if (h->col[k] >= 0)
-      st = OSP_ERROR(OSP_EFORMAT, "%s:%ld: column '%s' appears twice in the header", origin,
-                     l->no, csv_names[k]);
+      st = OSP_ERROR(OSP_EFORMAT, "%s:%ld: column '%s' appears twice in the header", origin, l->no,
+                     csv_names[k]);
     else
       h->col[k] = c;
   }
@@ -337,8 +337,7 @@ typedef struct fit_points {
 } fit_points;
 
 /* Every point in range (a/R in (0, 1), phi in (0, 1], err > 0); the largest a/R into *xmax. */
-static int check_points(int n, const double *x, const double *phi, const double *err,
-                        double *xmax)
+static int check_points(int n, const double *x, const double *phi, const double *err, double *xmax)
 {
   *xmax = 0;
   for (int i = 0; i < n; i++) {

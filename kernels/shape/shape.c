@@ -757,8 +757,8 @@ static int preset_ring(const osp_preset_args *a, const char *name, double (*c)[3
   return OSP_OK;
 }
 
-static int preset_spheroid(const osp_preset_args *a, const char *name, double (*c)[3],
-                           double *r, int *n)
+static int preset_spheroid(const osp_preset_args *a, const char *name, double (*c)[3], double *r,
+                           int *n)
 {
   (void)name;
   const double R = a->a;
@@ -771,8 +771,8 @@ static int preset_spheroid(const osp_preset_args *a, const char *name, double (*
   return spheroid_spheres(a->aspect * R, R, m, c, r, 2, "spheroid", n);
 }
 
-static int preset_ellipsoid(const osp_preset_args *a, const char *name, double (*c)[3],
-                            double *r, int *n)
+static int preset_ellipsoid(const osp_preset_args *a, const char *name, double (*c)[3], double *r,
+                            int *n)
 {
   (void)name;
   const double R = a->a;

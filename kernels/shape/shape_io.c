@@ -69,13 +69,14 @@ static const char *syntax_hint(const char *text, size_t len, const json_error_t 
  * volume, centres 1e308 m apart a NaN centre of mass) */
 static int geometry_finite(const osp_shape *s)
 {
-  double v[] = {s->volume,     s->volume_err,   s->d_volume,    s->d_bounding,  s->aspect_ratio,
-                s->inertia[0], s->inertia[1],   s->inertia[2],  s->extent[0],   s->extent[1],
+  double v[] = {s->volume,     s->volume_err,   s->d_volume,     s->d_bounding,  s->aspect_ratio,
+                s->inertia[0], s->inertia[1],   s->inertia[2],   s->extent[0],   s->extent[1],
                 s->extent[2],  s->com_input[0], s->com_input[1], s->com_input[2]};
   for (size_t k = 0; k < sizeof v / sizeof v[0]; k++)
     if (!isfinite(v[k])) return 0;
   for (int i = 0; i < s->n; i++)
-    if (!(isfinite(s->c[i][0]) && isfinite(s->c[i][1]) && isfinite(s->c[i][2]) && isfinite(s->r[i])))
+    if (!(isfinite(s->c[i][0]) && isfinite(s->c[i][1]) && isfinite(s->c[i][2]) &&
+          isfinite(s->r[i])))
       return 0;
   for (int k = 0; k < 3; k++)
     if (!(isfinite(s->axes[k][0]) && isfinite(s->axes[k][1]) && isfinite(s->axes[k][2]))) return 0;
@@ -134,16 +135,15 @@ static int parse_sphere(const json_t *e, size_t i, const char *origin, double c[
   if (!jc) return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu]: missing key \"center\"", origin, i);
   if (!jr) return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu]: missing key \"radius\"", origin, i);
   if (!json_is_array(jc))
-    return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center must be an array of 3 numbers",
-                     origin, i);
+    return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center must be an array of 3 numbers", origin,
+                     i);
   if (json_array_size(jc) != 3)
     return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center has %zu coordinates (need exactly 3)",
                      origin, i, json_array_size(jc));
   for (size_t a = 0; a < 3; a++) {
     json_t *x = json_array_get(jc, a);
     if (!json_is_number(x))
-      return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center[%zu] is not a number", origin, i,
-                       a);
+      return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center[%zu] is not a number", origin, i, a);
     c[a] = json_number_value(x);
     if (!isfinite(c[a]))
       return OSP_ERROR(OSP_EFORMAT, "'%s': spheres[%zu].center[%zu] is not finite", origin, i, a);

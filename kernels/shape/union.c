@@ -421,7 +421,7 @@ typedef struct sphere_out {
  * when sphere i is buried in another one (nothing of it is exposed). */
 static int sphere_caps(const union_in *in, int i, cap *caps)
 {
-  const double (*c)[3] = in->c;
+  const double(*c)[3] = in->c;
   const double *r = in->r, *ci = c[i];
   double ri = r[i];
   int m = 0;
@@ -658,8 +658,8 @@ static int exposed_moments(const union_in *in, scratch *sc, int m, double wscale
 
 /* The local moments T (NMOM, the layout of latitude_moments) rotated to the global frame
  * (rows of E: the local axes): T1_a, T2_ab, T3_abc. */
-static void moments_to_global(const double *T, const double E[3][3], double T1[3],
-                              double T2[3][3], double T3[3][3][3])
+static void moments_to_global(const double *T, const double E[3][3], double T1[3], double T2[3][3],
+                              double T3[3][3][3])
 {
   const double *l1 = &T[1];
   double l2[3][3] = {{T[4], T[5], T[6]}, {T[5], T[7], T[8]}, {T[6], T[8], T[9]}};
@@ -717,8 +717,7 @@ static void moments_to_global(const double *T, const double E[3][3], double T1[3
 /* Volume, first and second moments of the sphere (centre ci, radius ri) from the global
  * solid-angle moments (the formulas of the file comment), into out. */
 static void sphere_volume_moments(double ri, const double *ci, double T0, const double T1[3],
-                                  const double T2[3][3], const double T3[3][3][3],
-                                  sphere_out *out)
+                                  const double T2[3][3], const double T3[3][3][3], sphere_out *out)
 {
   double cT1 = osp_dot3(ci, T1);
   double T2c[3], T3c[3][3];

@@ -4,11 +4,12 @@
  *
  *     ospack gofr --shape NAME|FILE [preset flags] --particles N [pour flags] --out DIR [...]
  *
- * Prolog: read the packing from a LAMMPS dump, or pour it here (load_packing), group spheres
- * into bodies, choose the unit a, the bulk slab and rmax.  Main: g(r) of the body
- * centres (include/ospack/structure.h), S(q) by FFT of the density field of cubic sub-boxes of
- * the slab, and S(q) from the transform of g(r).  Epilog: DIR/gofr.csv, DIR/sq.csv (atomic), a
- * summary of how the two S(q) agree, and PNG plots when gnuplot is on PATH.
+ * parse (the options into gofr_args) and check_args; then, over one gofr_run: load_packing
+ * (read the packing from a LAMMPS dump, or pour it here), bed_check (group spheres into bodies,
+ * choose the unit a), bed_slab (the bulk slab and rmax), measure (g(r) of the body centres,
+ * include/ospack/structure.h; S(q) by FFT of the density field of cubic sub-boxes of the slab,
+ * and S(q) from the transform of g(r)), write_results (DIR/gofr.csv, DIR/sq.csv, atomic) and
+ * report (a summary of how the two S(q) agree, and PNG plots when gnuplot is on PATH, plot.h).
  *
  * --phi: phi of the bulk slab measured by the code `ospack pour` uses (osp_phi_measure, phi.h),
  * so a bed from LAMMPS and one from ospack are measured by one analysis; without --out only phi
@@ -16,6 +17,7 @@
 #include "cli.h"
 #include "jsonout.h"
 #include "commands.h"
+#include "plot.h"
 #include "pour_arg.h"
 #include "shape_arg.h"
 
@@ -28,20 +30,15 @@
 #include "ospack/structure.h"
 
 #include <errno.h>
-#include <fcntl.h>
 #include <math.h>
-#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
-
-extern char **environ;
 
 static const char *CMD = "gofr";
 
@@ -62,8 +59,10 @@ typedef struct gofr_args {
   shape_arg sa;     //!< the shape to pour
   pour_arg pa;      //!< the pour's physics and protocol
   const char *save_dump; //!< write the poured packing here (LAMMPS dump)
-  const char *src;  //!< the packing's name in messages (the dump file, or "poured ...")
+  char src[256];    //!< the packing's name in messages (the dump file, or "poured ...")
   int phi;          //!< 1: print phi of the bulk slab (osp_phi_measure)
+  int pour_flags;   //!< shape and pour flags given, --phi-points aside
+  int frame_seen;   //!< --frame given
 } gofr_args;
 
 /* ------------------------------------------------------------------ the packing */
@@ -304,149 +303,91 @@ static int write_sq_csv(const char *path, const osp_sq *sq, const double *sg)
   return 0;
 }
 
-/* Full path of an executable `name` on PATH, or 0. */
-static int find_on_path(const char *name, char *out, size_t outsz)
+/* The flags that belong together or exclude each other, the output directory and the dump; the
+ * number of problems (each printed).  Completes the pour settings (pour_arg_finish). */
+static int check_args(gofr_args *a)
 {
-  const char *path = getenv("PATH");
-  if (!path || !*path) return 0;
-  const char *p = path;
-  while (*p) {
-    const char *c = strchr(p, ':');
-    size_t n = c ? (size_t)(c - p) : strlen(p);
-    if (n > 0 && n + strlen(name) + 2 < outsz) {
-      snprintf(out, outsz, "%.*s/%s", (int)n, p, name);
-      struct stat sb;
-      if (stat(out, &sb) == 0 && S_ISREG(sb.st_mode) && access(out, X_OK) == 0) return 1;
+  int bad = 0;
+  if (!a->dump && !a->pour) {
+    cli_error(CMD, "--dump FILE is required (a packing to read), or --shape NAME|FILE to pour one");
+    bad++;
+  } else if (a->dump && a->pour_flags) {
+    cli_error(CMD, "--dump reads a packing; --shape and the pour flags make one: give one or the other");
+    bad++;
+  }
+  if (a->save_dump && !a->pour) {
+    cli_error(CMD, "--save-dump needs --shape (it writes the poured packing)");
+    bad++;
+  }
+  if (a->pour && a->pa.par.cyl_R > 0) {
+    cli_error(CMD, "--cylinder does not apply: g(r) needs a bed periodic in x and y");
+    bad++;
+  }
+  if (a->pour) {
+    bad += pour_arg_finish(CMD, &a->pa);
+    if (a->frame_seen) {
+      cli_error(CMD, "--frame applies to --dump only");
+      bad++;
     }
-    p = c ? c + 1 : p + n;
   }
-  return 0;
+  if (!a->out && !a->phi) {
+    cli_error(CMD, "--out DIR is required (or --phi for phi alone)");
+    bad++;
+  } else if (a->out) {
+    bad += check_outdir(a->out);
+  }
+  if (a->grid % 2) {
+    cli_error(CMD, "--grid %ld must be even", a->grid);
+    bad++;
+  }
+  if (!isnan(a->zlo) && !isnan(a->zhi) && !(a->zlo < a->zhi)) {
+    cli_error(CMD, "--zlo %g must be below --zhi %g", a->zlo, a->zhi);
+    bad++;
+  }
+  if (a->dump && access(a->dump, R_OK) != 0) {
+    cli_error(CMD, "cannot read --dump '%s': %s", a->dump, strerror(errno));
+    bad++;
+  }
+  return bad;
 }
 
-/* Print a path as a gnuplot single-quoted string ('' stands for '). */
-static void gp_string(FILE *fp, const char *s)
-{
-  fputc('\'', fp);
-  for (; *s; s++) {
-    if (*s == '\'') fputc('\'', fp);
-    fputc(*s, fp);
-  }
-  fputc('\'', fp);
-}
+/* ------------------------------------------------------------------ the command line */
 
-/* gofr.png and sq.png through gnuplot, each written to a temporary and renamed.  Failure is a
- * warning: the CSV files are the result.  Returns the number of plots written. */
-static int plot(const char *gnuplot, const char *dir)
+/* Parse the command line into *a and check it: 0, -1 after --help, else the number of
+ * problems (each printed). */
+static int parse(int argc, char **argv, gofr_args *a)
 {
-  char script[4096], tmpg[4096], tmps[4096], fin[4096], csvg[4096], csvs[4096];
-  snprintf(script, sizeof script, "%s/.plot.gp.XXXXXX", dir);
-  int fd = mkstemp(script);
-  if (fd < 0) {
-    fprintf(stderr, "ospack gofr: warning: cannot write a gnuplot script in '%s': %s (no plots)\n",
-            dir, strerror(errno));
-    return 0;
-  }
-  FILE *fp = fdopen(fd, "w");
-  if (!fp) {
-    close(fd);
-    unlink(script);
-    return 0;
-  }
-  snprintf(tmpg, sizeof tmpg, "%s/gofr.png.tmp%ld", dir, (long)getpid());
-  snprintf(tmps, sizeof tmps, "%s/sq.png.tmp%ld", dir, (long)getpid());
-  snprintf(csvg, sizeof csvg, "%s/gofr.csv", dir);
-  snprintf(csvs, sizeof csvs, "%s/sq.csv", dir);
-  fprintf(fp,
-          "if (strstrt(GPVAL_TERMINALS, 'pngcairo') > 0) { set terminal pngcairo size 900,600 } "
-          "else { set terminal png size 900,600 }\n"
-          "set datafile separator ','\nset grid\nset key top right\n");
-  fprintf(fp, "set output ");
-  gp_string(fp, tmpg);
-  fprintf(fp, "\nset xlabel 'r / a'\nset ylabel 'g(r)'\nset title 'pair correlation of the "
-              "particle centres'\n"
-              "plot ");
-  gp_string(fp, csvg);
-  fprintf(
-      fp,
-      " every ::1 using 1:2 with lines lw 2 title 'g(r)', 1 with lines dt 2 lc rgb 'gray' notitle\n"
-      "set output ");
-  gp_string(fp, tmps);
-  fprintf(fp, "\nset xlabel 'q a'\nset ylabel 'S(q)'\nset title 'structure factor'\nplot ");
-  gp_string(fp, csvs);
-  fprintf(fp,
-          " every ::1 using 1:2 with linespoints pt 7 ps 0.7 title 'FFT of the density field', ");
-  gp_string(fp, csvs);
-  fprintf(fp, " every ::1 using 1:3 with lines lw 2 title 'transform of g(r)', 1 with lines dt 2 "
-              "lc rgb 'gray' "
-              "notitle\nset output\n");
-  int werr = ferror(fp);
-  if (fclose(fp) != 0) werr = 1;
-  int ok = 0;
-  if (!werr) {
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-    char *args[] = {"gnuplot", script, NULL};
-    pid_t pid;
-    int status = 0;
-    if (posix_spawn(&pid, gnuplot, &fa, NULL, args, environ) == 0 &&
-        waitpid(pid, &status, 0) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0)
-      ok = 1;
-    else
-      fprintf(stderr,
-              "ospack gofr: warning: gnuplot failed; no plots (the CSV files are complete)\n");
-    posix_spawn_file_actions_destroy(&fa);
-  }
-  unlink(script);
-  int n = 0;
-  const char *tmp[2] = {tmpg, tmps}, *name[2] = {"gofr.png", "sq.png"};
-  for (int k = 0; k < 2; k++) {
-    struct stat sb;
-    snprintf(fin, sizeof fin, "%s/%s", dir, name[k]);
-    if (ok && stat(tmp[k], &sb) == 0 && sb.st_size > 0 && rename(tmp[k], fin) == 0)
-      n++;
-    else
-      unlink(tmp[k]);
-  }
-  return n;
-}
-
-/* ------------------------------------------------------------------ the command */
-
-int cmd_gofr(int argc, char **argv)
-{
-  gofr_args a = {.frame = -1, .bins = 200, .grid = 64, .zlo = NAN, .zhi = NAN, .floor = NAN};
-  shape_arg_defaults(&a.sa);
-  pour_arg_defaults(&a.pa);
+  *a = (gofr_args){.frame = -1, .bins = 200, .grid = 64, .zlo = NAN, .zhi = NAN, .floor = NAN};
+  shape_arg_defaults(&a->sa);
+  pour_arg_defaults(&a->pa);
   const cli_opt base[] = {
-      {"dump", 'd', CLI_STRING, &a.dump, 1, 0, "FILE",
+      {"dump", 'd', CLI_STRING, &a->dump, 1, 0, "FILE",
        "packing to analyse (LAMMPS dump text: id [mol] x y z radius)", 0},
-      {"frame", 0, CLI_INT, &a.frame, -1, 2e9, "K", "frame of the dump, 0 = first, -1 = last [-1]",
+      {"frame", 0, CLI_INT, &a->frame, -1, 2e9, "K", "frame of the dump, 0 = first, -1 = last [-1]",
        0},
-      {"out", 'o', CLI_STRING, &a.out, 1, 0, "DIR",
+      {"out", 'o', CLI_STRING, &a->out, 1, 0, "DIR",
        "write DIR/gofr.csv, DIR/sq.csv (and PNGs with gnuplot)", 0},
-      {"rmax", 0, CLI_REAL, &a.rmax, 0.1, 1e6, "R", "largest r in sphere radii a [min(10, L/2a)]",
+      {"rmax", 0, CLI_REAL, &a->rmax, 0.1, 1e6, "R", "largest r in sphere radii a [min(10, L/2a)]",
        0},
-      {"bins", 0, CLI_INT, &a.bins, 10, 100000, "N", "g(r) bins over [0, rmax) [200]", 0},
-      {"grid", 0, CLI_INT, &a.grid, 8, 512, "N", "FFT grid points per cube edge, even [64]", 0},
-      {"zlo", 0, CLI_REAL, &a.zlo, -1e30, 1e30, "Z",
+      {"bins", 0, CLI_INT, &a->bins, 10, 100000, "N", "g(r) bins over [0, rmax) [200]", 0},
+      {"grid", 0, CLI_INT, &a->grid, 8, 512, "N", "FFT grid points per cube edge, even [64]", 0},
+      {"zlo", 0, CLI_REAL, &a->zlo, -1e30, 1e30, "Z",
        "bottom of the bulk slab, dump units [floor + 3 d]", 0},
-      {"zhi", 0, CLI_REAL, &a.zhi, -1e30, 1e30, "Z",
+      {"zhi", 0, CLI_REAL, &a->zhi, -1e30, 1e30, "Z",
        "top of the bulk slab, dump units [surface - 2 d]", 0},
-      {"floor", 0, CLI_REAL, &a.floor, -1e30, 1e30, "Z",
+      {"floor", 0, CLI_REAL, &a->floor, -1e30, 1e30, "Z",
        "height of the floor, dump units [box lower z bound]", 0},
-      {"radius", 'a', CLI_REAL, &a.radius, 1e-300, 1e300, "A",
+      {"radius", 'a', CLI_REAL, &a->radius, 1e-300, 1e300, "A",
        "length unit a, dump units [mean sphere radius]", 0},
-      {"threads", 't', CLI_INT, &a.threads, 0, 1024, "T",
+      {"threads", 't', CLI_INT, &a->threads, 0, 1024, "T",
        "OpenMP threads (0 = OMP_NUM_THREADS) [0]", 0},
-      {"no-window", 0, CLI_FLAG, &a.no_window, 0, 0, NULL,
+      {"no-window", 0, CLI_FLAG, &a->no_window, 0, 0, NULL,
        "transform g(r) without the Lorch window", 0},
-      {"no-plots", 0, CLI_FLAG, &a.no_plots, 0, 0, NULL, "do not run gnuplot even if it is on PATH",
+      {"no-plots", 0, CLI_FLAG, &a->no_plots, 0, 0, NULL, "do not run gnuplot even if it is on PATH",
        0},
-      {"save-dump", 0, CLI_STRING, &a.save_dump, 1, 0, "FILE",
+      {"save-dump", 0, CLI_STRING, &a->save_dump, 1, 0, "FILE",
        "with --shape: also write the poured packing (LAMMPS dump text)", 0},
-      {"phi", 0, CLI_FLAG, &a.phi, 0, 0, NULL,
+      {"phi", 0, CLI_FLAG, &a->phi, 0, 0, NULL,
        "print phi of the bulk slab as `ospack pour` measures it (--phi-points; without --out: "
        "phi only)", 0},
   };
@@ -456,11 +397,11 @@ int cmd_gofr(int argc, char **argv)
   /* the shape flags, less --radius: here it is the length unit (g(r) is in units of a, so the
    * presets are poured at their default size) */
   cli_opt shp[SHAPE_ARG_NOPTS];
-  shape_arg_options(&a.sa, shp);
+  shape_arg_options(&a->sa, shp);
   int nopts = nbase;
   for (int k = 0; k < SHAPE_ARG_NOPTS; k++)
     if (strcmp(shp[k].name, "radius") != 0) opts[nopts++] = shp[k];
-  pour_arg_options(&a.pa, opts + nopts);
+  pour_arg_options(&a->pa, opts + nopts);
   nopts += POUR_ARG_NOPTS;
   const char *usage =
       "--dump FILE --out DIR [options]\n"
@@ -472,52 +413,242 @@ int cmd_gofr(int argc, char **argv)
       "and\n"
       "S(q) from the FFT of the density field and from the transform of g(r).  r in units of a.";
   int bad = cli_parse(CMD, argc, argv, 1, opts, nopts, NULL, 0, NULL, usage);
-  if (bad < 0) return 0;
-  int pour_flags = 0;
+  if (bad < 0) return -1;
   for (int k = nbase; k < nopts; k++) /* --phi-points also sets the points of --phi */
-    pour_flags += opts[k].seen && strcmp(opts[k].name, "phi-points") != 0;
-  a.pour = opts[nbase].seen; /* --shape */
-  if (!a.dump && !a.pour) {
-    cli_error(CMD, "--dump FILE is required (a packing to read), or --shape NAME|FILE to pour one");
-    bad++;
-  } else if (a.dump && pour_flags) {
-    cli_error(CMD, "--dump reads a packing; --shape and the pour flags make one: give one or the other");
-    bad++;
+    a->pour_flags += opts[k].seen && strcmp(opts[k].name, "phi-points") != 0;
+  a->pour = opts[nbase].seen; /* --shape */
+  for (int k = 0; k < nbase; k++)
+    a->frame_seen += opts[k].seen && strcmp(opts[k].name, "frame") == 0;
+  return bad + check_args(a);
+}
+
+/* ------------------------------------------------------------------ the analysis */
+
+/* One analysis: the packing and what is computed from it. */
+typedef struct gofr_run {
+  osp_dump d;              //!< the packing
+  osp_dump_bodies b;       //!< its particles (centres in units of a once measure() ran)
+  double unit;             //!< the length unit a, dump units
+  double lx, ly;           //!< periodic lengths of the box, dump units
+  double floor_z;          //!< floor height, dump units
+  double size;             //!< particle size d: largest bounding diameter about the centre
+  double zsurf;            //!< height of the bed's surface, dump units
+  double slab_lo, slab_hi; //!< the bulk slab, dump units
+  double rmax;             //!< largest r, units of a
+  osp_gofr_opts go;        //!< g(r) settings (slab in units of a)
+  osp_gofr g;              //!< g(r)
+  osp_sq_layout lay;       //!< the cubic sub-boxes of the slab
+  osp_sq_plan *plan;       //!< the S(q) FFT plan
+  int ncubes;              //!< cubes added to S(q)
+  osp_sq sq;               //!< S(q) by FFT
+  double *sg;              //!< S(q) from the transform of g(r), one per shell of sq
+  osp_sq_agreement ag;     //!< how the two S(q) agree
+} gofr_run;
+
+static void run_free(gofr_run *r)
+{
+  free(r->sg);
+  osp_sq_free(&r->sq);
+  osp_sq_plan_destroy(&r->plan);
+  osp_gofr_free(&r->g);
+  osp_dump_bodies_free(&r->b);
+  osp_dump_free(&r->d);
+}
+
+/* The bed is periodic in x and y and holds at least two particles; the unit a, the box and the
+ * floor.  0 or 1 (problem printed). */
+static int bed_check(const gofr_args *a, gofr_run *r)
+{
+  const osp_dump *d = &r->d;
+  if (!d->periodic[0] || !d->periodic[1]) {
+    cli_error(CMD, "%s: the bed must be periodic in x and y (boundary flags '%s %s %s')", a->src,
+              d->flags[0], d->flags[1], d->flags[2]);
+    return 1;
   }
-  if (a.save_dump && !a.pour) {
-    cli_error(CMD, "--save-dump needs --shape (it writes the poured packing)");
-    bad++;
+  if (osp_dump_bodies_compute(d, &r->b)) {
+    cli_error(CMD, "%s: %s", a->src, osp_error_message());
+    return 1;
   }
-  if (a.pour && a.pa.par.cyl_R > 0) {
-    cli_error(CMD, "--cylinder does not apply: g(r) needs a bed periodic in x and y");
-    bad++;
+  if (r->b.n < 2) {
+    cli_error(CMD, "%s: %zu particle(s); g(r) needs at least 2", a->src, r->b.n);
+    return 1;
   }
-  if (a.pour) {
-    bad += pour_arg_finish(CMD, &a.pa);
-    for (int k = 0; k < nbase; k++)
-      if (opts[k].seen && (strcmp(opts[k].name, "frame") == 0)) {
-        cli_error(CMD, "--frame applies to --dump only");
-        bad++;
-      }
+  r->unit = a->radius;
+  if (!(r->unit > 0)) {
+    double s = 0;
+    for (size_t i = 0; i < d->n; i++)
+      s += d->r[i];
+    r->unit = s / (double)d->n;
   }
-  if (!a.out && !a.phi) {
-    cli_error(CMD, "--out DIR is required (or --phi for phi alone)");
-    bad++;
-  } else if (a.out) {
-    bad += check_outdir(a.out);
+  r->lx = d->hi[0] - d->lo[0];
+  r->ly = d->hi[1] - d->lo[1];
+  r->floor_z = isnan(a->floor) ? d->lo[2] : a->floor;
+  r->size = r->b.size_max;
+  return 0;
+}
+
+/* --phi: phi of the bulk slab, printed.  0 or 1 (problem printed). */
+static int report_phi(const gofr_args *a, const gofr_run *r)
+{
+  osp_phi_result ph;
+  if (dump_phi(&r->d, &r->b, r->floor_z, r->size, a->pa.points, &ph)) {
+    cli_error(CMD, "%s: phi: %s", a->src, osp_error_message());
+    return 1;
   }
-  if (a.grid % 2) {
-    cli_error(CMD, "--grid %ld must be even", a.grid);
-    bad++;
+  printf("ospack gofr: %s (timestep %lld): phi = %.6f +- %.6f  phi_com = %.6f  thirds %.4f %.4f "
+         "%.4f  slab %.6g-%.6g, surface %.6g, d = %.6g, floor %.6g (dump units), %ld points\n",
+         a->src, r->d.timestep, ph.phi, ph.phi_err, ph.phi_com, ph.third[0], ph.third[1],
+         ph.third[2], ph.z_lo, ph.z_hi, ph.z_surface, ph.d, r->floor_z, ph.points);
+  return 0;
+}
+
+/* The surface, the bulk slab (floor + 3 d to surface - 2 d unless given) and rmax.  0 or 1
+ * (problem printed). */
+static int bed_slab(const gofr_args *a, gofr_run *r)
+{
+  const osp_dump *d = &r->d;
+  double *top = malloc(d->n * sizeof *top);
+  if (!top) {
+    cli_error(CMD, "out of memory");
+    return 1;
   }
-  if (!isnan(a.zlo) && !isnan(a.zhi) && !(a.zlo < a.zhi)) {
-    cli_error(CMD, "--zlo %g must be below --zhi %g", a.zlo, a.zhi);
-    bad++;
+  for (size_t i = 0; i < d->n; i++)
+    top[i] = d->z[i] + d->r[i];
+  int st = osp_gofr_surface(d->n, d->x, d->y, top, d->lo[0], d->lo[1], r->lx, r->ly, r->size,
+                            &r->zsurf);
+  free(top);
+  if (st) {
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
   }
-  if (a.dump && access(a.dump, R_OK) != 0) {
-    cli_error(CMD, "cannot read --dump '%s': %s", a.dump, strerror(errno));
-    bad++;
+  r->slab_lo = isnan(a->zlo) ? r->floor_z + 3 * r->size : a->zlo;
+  r->slab_hi = isnan(a->zhi) ? r->zsurf - 2 * r->size : a->zhi;
+  if (!(r->slab_hi > r->slab_lo)) {
+    cli_error(CMD,
+              "%s: the bulk slab [%g, %g] is empty (floor %g, surface %g, particle size d = %g: "
+              "the bed is "
+              "thinner than 5 d); give --zlo and --zhi",
+              a->src, r->slab_lo, r->slab_hi, r->floor_z, r->zsurf, r->size);
+    return 1;
   }
+  const double half = 0.5 * (r->lx < r->ly ? r->lx : r->ly) / r->unit;
+  r->rmax = a->rmax > 0 ? a->rmax : (half < 10 ? half : 10);
+  if (r->rmax > half * (1 + 1e-12)) {
+    cli_error(CMD, "--rmax %g exceeds half the smaller periodic length, %g a", r->rmax, half);
+    return 1;
+  }
+  return 0;
+}
+
+/* g(r), S(q) by FFT and S(q) from g(r), everything in units of a with x and y measured from the
+ * box corner.  0 or 1 (problem printed). */
+static int measure(const gofr_args *a, gofr_run *r)
+{
+  osp_dump_bodies *b = &r->b;
+  const double unit = r->unit;
+  for (size_t i = 0; i < b->n; i++) {
+    b->x[i] = (b->x[i] - r->d.lo[0]) / unit;
+    b->y[i] = (b->y[i] - r->d.lo[1]) / unit;
+    b->z[i] /= unit;
+  }
+  r->go = (osp_gofr_opts){
+      .rmax = r->rmax, .nbins = (int)a->bins, .zlo = r->slab_lo / unit, .zhi = r->slab_hi / unit};
+  if (osp_gofr_compute(b->n, b->x, b->y, b->z, r->lx / unit, r->ly / unit, &r->go, &r->g)) {
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
+  }
+  if (osp_sq_bed_layout(r->lx / unit, r->ly / unit, r->go.zlo, r->go.zhi, &r->lay) ||
+      osp_sq_plan_create(&r->plan, (int)a->grid, r->lay.edge, OSP_SQ_MEASURE)) {
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
+  }
+  if (osp_sq_add_bed(r->plan, &r->lay, b->n, b->x, b->y, b->z, &r->ncubes) ||
+      osp_sq_result(r->plan, &r->sq)) {
+    cli_error(CMD, "S(q): %s", osp_error_message());
+    return 1;
+  }
+  r->sg = malloc((size_t)r->sq.nshell * sizeof *r->sg);
+  if (!r->sg) {
+    cli_error(CMD, "out of memory");
+    return 1;
+  }
+  double q_lo = 2 * OSP_PI / r->rmax;
+  if (r->sq.nshell > 1 && r->sq.q[1] > q_lo) q_lo = r->sq.q[1];
+  const double q_hi = r->sq.q[r->sq.nshell - 1];
+  if (q_lo >= q_hi) {
+    cli_error(CMD, "S(q): no q range to compare (cube %g a, rmax %g a); use a larger --grid",
+              r->lay.edge, r->rmax);
+    return 1;
+  }
+  if (osp_sq_compare(&r->sq, &r->g, r->g.n_bulk, !a->no_window, q_lo, q_hi, r->sg, &r->ag)) {
+    cli_error(CMD, "S(q): %s", osp_error_message());
+    return 1;
+  }
+  return 0;
+}
+
+/* DIR/gofr.csv and DIR/sq.csv.  0 or 1 (problem printed). */
+static int write_results(const gofr_args *a, const gofr_run *r)
+{
+  if (output_mkdir(CMD, a->out)) return 1;
+  char path[4096];
+  snprintf(path, sizeof path, "%s/gofr.csv", a->out);
+  if (write_gofr_csv(path, &r->g)) return 1;
+  snprintf(path, sizeof path, "%s/sq.csv", a->out);
+  return write_sq_csv(path, &r->sq, r->sg);
+}
+
+/* The summary on stdout, then the plots. */
+static void report(const gofr_args *a, const gofr_run *r, int nthr)
+{
+  const double unit = r->unit;
+  printf("ospack gofr: %s (timestep %lld): %zu spheres, %zu particles, a = %.6g, box %.4g x %.4g "
+         "a, %d thread%s\n",
+         a->src, r->d.timestep, r->d.n, r->b.n, unit, r->lx / unit, r->ly / unit, nthr,
+         nthr > 1 ? "s" : "");
+  printf("  bulk slab z = [%.4g, %.4g] a (%s; particle size d = %.4g a, surface at %.4g a): %zu "
+         "centres, "
+         "n = %.5g / a^3\n",
+         r->go.zlo, r->go.zhi,
+         isnan(a->zlo) && isnan(a->zhi) ? "floor + 3 d to surface - 2 d" : "as given",
+         r->size / unit, r->zsurf / unit, r->g.ncentres, r->g.n_bulk);
+  printf(
+      "  g(r): %d bins to r = %.4g a;  S(q): %d cube%s of edge %.4g a on %ld^3 (%.0f points each), "
+      "shells dq = %.4g / a to q_Nyquist = %.4g / a\n",
+      r->g.nbins, r->g.rmax, r->ncubes, r->ncubes > 1 ? "s" : "", r->lay.edge, a->grid,
+      r->sq.mean_points, 2 * OSP_PI / r->lay.edge, r->sq.q_nyquist);
+  const osp_sq_agreement *ag = &r->ag;
+  printf("  agreement: first peak q a = %.3f (FFT) / %.3f (from g), S = %.3f / %.3f; rms "
+         "difference %.3g "
+         "(max %.3g) over q a in [%.3g, %.3g] (%d shells)%s\n",
+         ag->q_peak_fft, ag->q_peak_g, ag->s_peak_fft, ag->s_peak_g, ag->rms, ag->max_abs,
+         ag->q_lo, ag->q_hi, ag->nshells, a->no_window ? ", no window" : "");
+  printf("  wrote %s/gofr.csv, %s/sq.csv", a->out, a->out);
+  char gp[4096];
+  if (a->no_plots || !plot_wanted()) {
+    printf("\n");
+  } else if (plot_available(gp, sizeof gp)) {
+    fflush(stdout);
+    char csv[4096], png[4096];
+    snprintf(csv, sizeof csv, "%s/gofr.csv", a->out);
+    snprintf(png, sizeof png, "%s/gofr.png", a->out);
+    int np = plot_gofr(CMD, csv, png) == 1;
+    snprintf(csv, sizeof csv, "%s/sq.csv", a->out);
+    snprintf(png, sizeof png, "%s/sq.png", a->out);
+    np += plot_sq(CMD, csv, png) == 1;
+    printf(np == 2 ? ", gofr.png, sq.png\n" : " (plots failed)\n");
+  } else {
+    printf(" (gnuplot not on PATH: no plots)\n");
+  }
+}
+
+/* ------------------------------------------------------------------ the command */
+
+int cmd_gofr(int argc, char **argv)
+{
+  gofr_args a;
+  int bad = parse(argc, argv, &a);
+  if (bad < 0) return 0;
   if (bad) return 1;
   if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 #ifdef _OPENMP
@@ -526,178 +657,24 @@ int cmd_gofr(int argc, char **argv)
 #else
   const int nthr = 1;
 #endif
-
-  /* ---- prolog: packing, bodies, unit, slab */
-  char src[256];
   if (a.pour)
-    snprintf(src, sizeof src, "poured %ld x %s (seed %ld)", a.pa.particles, a.sa.shape, a.pa.seed);
+    snprintf(a.src, sizeof a.src, "poured %ld x %s (seed %ld)", a.pa.particles, a.sa.shape,
+             a.pa.seed);
   else
-    snprintf(src, sizeof src, "%s", a.dump);
-  a.src = src;
-  osp_dump d;
-  if (load_packing(&a, &d)) return 1;
+    snprintf(a.src, sizeof a.src, "%s", a.dump);
+  gofr_run r = {0};
+  if (load_packing(&a, &r.d)) return 1;
   int rc = 1;
-  osp_dump_bodies b = {0};
-  osp_gofr g = {0};
-  osp_sq sq = {0};
-  osp_sq_plan *plan = NULL;
-  double *sg = NULL, *top = NULL;
-  if (!d.periodic[0] || !d.periodic[1]) {
-    cli_error(CMD, "%s: the bed must be periodic in x and y (boundary flags '%s %s %s')", a.src,
-              d.flags[0], d.flags[1], d.flags[2]);
+  if (bed_check(&a, &r)) goto done;
+  if (a.phi && report_phi(&a, &r)) goto done;
+  if (!a.out) { /* --phi alone */
+    rc = 0;
     goto done;
   }
-  if (osp_dump_bodies_compute(&d, &b)) {
-    cli_error(CMD, "%s: %s", a.src, osp_error_message());
-    goto done;
-  }
-  if (b.n < 2) {
-    cli_error(CMD, "%s: %zu particle(s); g(r) needs at least 2", a.src, b.n);
-    goto done;
-  }
-  double unit = a.radius;
-  if (!(unit > 0)) {
-    double s = 0;
-    for (size_t i = 0; i < d.n; i++)
-      s += d.r[i];
-    unit = s / (double)d.n;
-  }
-  const double lx = d.hi[0] - d.lo[0], ly = d.hi[1] - d.lo[1];
-  const double floor_z = isnan(a.floor) ? d.lo[2] : a.floor;
-  if (a.phi) {
-    osp_phi_result ph;
-    if (dump_phi(&d, &b, floor_z, b.size_max, a.pa.points, &ph)) {
-      cli_error(CMD, "%s: phi: %s", a.src, osp_error_message());
-      goto done;
-    }
-    printf("ospack gofr: %s (timestep %lld): phi = %.6f +- %.6f  phi_com = %.6f  thirds %.4f %.4f "
-           "%.4f  slab %.6g-%.6g, surface %.6g, d = %.6g, floor %.6g (dump units), %ld points\n",
-           a.src, d.timestep, ph.phi, ph.phi_err, ph.phi_com, ph.third[0], ph.third[1],
-           ph.third[2], ph.z_lo, ph.z_hi, ph.z_surface, ph.d, floor_z, ph.points);
-    if (!a.out) {
-      rc = 0;
-      goto done;
-    }
-  }
-  const double size = b.size_max; /* particle size d: bounding diameter about the centre */
-  top = malloc(d.n * sizeof *top);
-  if (!top) {
-    cli_error(CMD, "out of memory");
-    goto done;
-  }
-  for (size_t i = 0; i < d.n; i++)
-    top[i] = d.z[i] + d.r[i];
-  double zsurf;
-  if (osp_gofr_surface(d.n, d.x, d.y, top, d.lo[0], d.lo[1], lx, ly, size, &zsurf)) {
-    cli_error(CMD, "%s", osp_error_message());
-    goto done;
-  }
-  const double slab_lo = isnan(a.zlo) ? floor_z + 3 * size : a.zlo;
-  const double slab_hi = isnan(a.zhi) ? zsurf - 2 * size : a.zhi;
-  if (!(slab_hi > slab_lo)) {
-    cli_error(CMD,
-              "%s: the bulk slab [%g, %g] is empty (floor %g, surface %g, particle size d = %g: "
-              "the bed is "
-              "thinner than 5 d); give --zlo and --zhi",
-              a.src, slab_lo, slab_hi, floor_z, zsurf, size);
-    goto done;
-  }
-  const double half = 0.5 * (lx < ly ? lx : ly) / unit;
-  double rmax = a.rmax > 0 ? a.rmax : (half < 10 ? half : 10);
-  if (rmax > half * (1 + 1e-12)) {
-    cli_error(CMD, "--rmax %g exceeds half the smaller periodic length, %g a", rmax, half);
-    goto done;
-  }
-
-  /* ---- main: everything in units of a, x and y measured from the box corner */
-  for (size_t i = 0; i < b.n; i++) {
-    b.x[i] = (b.x[i] - d.lo[0]) / unit;
-    b.y[i] = (b.y[i] - d.lo[1]) / unit;
-    b.z[i] /= unit;
-  }
-  osp_gofr_opts go = {
-      .rmax = rmax, .nbins = (int)a.bins, .zlo = slab_lo / unit, .zhi = slab_hi / unit};
-  if (osp_gofr_compute(b.n, b.x, b.y, b.z, lx / unit, ly / unit, &go, &g)) {
-    cli_error(CMD, "%s", osp_error_message());
-    goto done;
-  }
-  osp_sq_layout lay;
-  if (osp_sq_bed_layout(lx / unit, ly / unit, go.zlo, go.zhi, &lay) ||
-      osp_sq_plan_create(&plan, (int)a.grid, lay.edge, OSP_SQ_MEASURE)) {
-    cli_error(CMD, "%s", osp_error_message());
-    goto done;
-  }
-  int ncubes = 0;
-  if (osp_sq_add_bed(plan, &lay, b.n, b.x, b.y, b.z, &ncubes) || osp_sq_result(plan, &sq)) {
-    cli_error(CMD, "S(q): %s", osp_error_message());
-    goto done;
-  }
-  sg = malloc((size_t)sq.nshell * sizeof *sg);
-  if (!sg) {
-    cli_error(CMD, "out of memory");
-    goto done;
-  }
-  const int window = !a.no_window;
-  double q_lo = 2 * OSP_PI / rmax;
-  if (sq.nshell > 1 && sq.q[1] > q_lo) q_lo = sq.q[1];
-  const double q_hi = sq.q[sq.nshell - 1];
-  osp_sq_agreement ag;
-  if (q_lo >= q_hi) {
-    cli_error(CMD, "S(q): no q range to compare (cube %g a, rmax %g a); use a larger --grid",
-              lay.edge, rmax);
-    goto done;
-  }
-  if (osp_sq_compare(&sq, &g, g.n_bulk, window, q_lo, q_hi, sg, &ag)) {
-    cli_error(CMD, "S(q): %s", osp_error_message());
-    goto done;
-  }
-
-  /* ---- epilog: files, summary, plots */
-  if (output_mkdir(CMD, a.out)) goto done;
-  char path[4096];
-  snprintf(path, sizeof path, "%s/gofr.csv", a.out);
-  if (write_gofr_csv(path, &g)) goto done;
-  snprintf(path, sizeof path, "%s/sq.csv", a.out);
-  if (write_sq_csv(path, &sq, sg)) goto done;
-
-  printf("ospack gofr: %s (timestep %lld): %zu spheres, %zu particles, a = %.6g, box %.4g x %.4g "
-         "a, %d thread%s\n",
-         a.src, d.timestep, d.n, b.n, unit, lx / unit, ly / unit, nthr, nthr > 1 ? "s" : "");
-  printf("  bulk slab z = [%.4g, %.4g] a (%s; particle size d = %.4g a, surface at %.4g a): %zu "
-         "centres, "
-         "n = %.5g / a^3\n",
-         go.zlo, go.zhi, isnan(a.zlo) && isnan(a.zhi) ? "floor + 3 d to surface - 2 d" : "as given",
-         size / unit, zsurf / unit, g.ncentres, g.n_bulk);
-  printf(
-      "  g(r): %d bins to r = %.4g a;  S(q): %d cube%s of edge %.4g a on %ld^3 (%.0f points each), "
-      "shells dq = %.4g / a to q_Nyquist = %.4g / a\n",
-      g.nbins, g.rmax, ncubes, ncubes > 1 ? "s" : "", lay.edge, a.grid, sq.mean_points,
-      2 * OSP_PI / lay.edge, sq.q_nyquist);
-  printf("  agreement: first peak q a = %.3f (FFT) / %.3f (from g), S = %.3f / %.3f; rms "
-         "difference %.3g "
-         "(max %.3g) over q a in [%.3g, %.3g] (%d shells)%s\n",
-         ag.q_peak_fft, ag.q_peak_g, ag.s_peak_fft, ag.s_peak_g, ag.rms, ag.max_abs, ag.q_lo,
-         ag.q_hi, ag.nshells, window ? "" : ", no window");
-  printf("  wrote %s/gofr.csv, %s/sq.csv", a.out, a.out);
-  char gp[4096];
-  if (a.no_plots) {
-    printf("\n");
-  } else if (find_on_path("gnuplot", gp, sizeof gp)) {
-    fflush(stdout);
-    int np = plot(gp, a.out);
-    printf(np == 2 ? ", gofr.png, sq.png\n" : " (plots failed)\n");
-  } else {
-    printf(" (gnuplot not on PATH: no plots)\n");
-  }
+  if (bed_slab(&a, &r) || measure(&a, &r) || write_results(&a, &r)) goto done;
+  report(&a, &r, nthr);
   rc = 0;
-
 done:
-  free(top);
-  free(sg);
-  osp_sq_free(&sq);
-  osp_sq_plan_destroy(&plan);
-  osp_gofr_free(&g);
-  osp_dump_bodies_free(&b);
-  osp_dump_free(&d);
+  run_free(&r);
   return rc;
 }

@@ -21,10 +21,15 @@
 
 extern char **environ;
 
-int plot_available(char *out, size_t outsz)
+int plot_wanted(void)
 {
   const char *off = getenv("OSPACK_NO_PLOTS");
-  if (off && *off && strcmp(off, "0") != 0) return 0;
+  return !(off && *off && strcmp(off, "0") != 0);
+}
+
+int plot_available(char *out, size_t outsz)
+{
+  if (!plot_wanted()) return 0;
   const char *path = getenv("PATH");
   if (!path || !*path) return 0;
   for (const char *p = path; *p;) {
@@ -69,8 +74,7 @@ int plot_begin(plot_job *p, const char *cmd, const char *png, int width, int hei
   p->cmd = cmd;
   if (!plot_available(p->gnuplot, sizeof p->gnuplot)) {
     static int noted = 0; /* one note per process (the optimizer plots every generation) */
-    const char *off = getenv("OSPACK_NO_PLOTS");
-    if (!noted && !(off && *off && strcmp(off, "0") != 0))
+    if (!noted && plot_wanted())
       fprintf(stderr, "ospack %s: gnuplot not on PATH: no %s (the CSV files are complete)\n", cmd,
               png);
     noted = 1;
@@ -243,6 +247,36 @@ int plot_history(const char *dir)
       "'' using 'generation':'incumbent_phi':'incumbent_err' with yerrorbars pt 7 ps 0.6 "
       "lc rgb '#c0392b' title 'incumbent (re-evaluated)', "
       "'' using 'generation':'sigma' axes x1y2 with lines dt 2 lc rgb '#555555' title 'sigma'\n");
+  return plot_end(&p);
+}
+
+int plot_gofr(const char *cmd, const char *csv, const char *png)
+{
+  plot_job p;
+  int st = plot_begin(&p, cmd, png, 900, 600);
+  if (st <= 0) return st;
+  FILE *fp = p.fp;
+  fprintf(fp, "set grid\nset key top right\nset xlabel 'r / a'\nset ylabel 'g(r)'\n"
+              "set title 'pair correlation of the particle centres'\nplot ");
+  plot_quote(fp, csv);
+  fprintf(fp, " every ::1 using 1:2 with lines lw 2 title 'g(r)', 1 with lines dt 2 lc rgb 'gray' "
+              "notitle\n");
+  return plot_end(&p);
+}
+
+int plot_sq(const char *cmd, const char *csv, const char *png)
+{
+  plot_job p;
+  int st = plot_begin(&p, cmd, png, 900, 600);
+  if (st <= 0) return st;
+  FILE *fp = p.fp;
+  fprintf(fp, "set grid\nset key top right\nset xlabel 'q a'\nset ylabel 'S(q)'\n"
+              "set title 'structure factor'\nplot ");
+  plot_quote(fp, csv);
+  fprintf(fp, " every ::1 using 1:2 with linespoints pt 7 ps 0.7 title 'FFT of the density field', ");
+  plot_quote(fp, csv);
+  fprintf(fp, " every ::1 using 1:3 with lines lw 2 title 'transform of g(r)', 1 with lines dt 2 "
+              "lc rgb 'gray' notitle\n");
   return plot_end(&p);
 }
 

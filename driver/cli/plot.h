@@ -28,6 +28,9 @@ typedef struct plot_job {
   char data[4096];    //!< optional temporary data file (plot_data_path), removed by plot_end
 } plot_job;
 
+/** 1 unless OSPACK_NO_PLOTS asks to skip every picture. */
+int plot_wanted(void);
+
 /** 1 if gnuplot is on PATH (and OSPACK_NO_PLOTS is not set); its path in `out`. */
 int plot_available(char *out, size_t outsz);
 
@@ -56,6 +59,13 @@ int plot_fit(const char *cmd, const char *points_csv, const char *curve_csv, con
  *  worst_phi, incumbent_phi, incumbent_err, sigma) drawn into DIR/history.png.  The optimizer
  *  calls it after writing each history (cheap: one gnuplot run). */
 int plot_history(const char *dir);
+
+/** g(r) of `ospack gofr` (columns r_over_a, g), with the line g = 1. */
+int plot_gofr(const char *cmd, const char *csv, const char *png);
+
+/** S(q) of `ospack gofr` (columns q_times_a, S_fft, S_from_g): the FFT shells as points, the
+ *  transform of g(r) as a line, and the line S = 1. */
+int plot_sq(const char *cmd, const char *csv, const char *png);
 
 /** A shape rendered (ray-cast, shaded) in three orthographic views along its principal
  *  axes. */

@@ -98,167 +98,264 @@ static int write_profile(const osp_sim *sim, double d, const char *path)
   return bad;
 }
 
-int cmd_pour(int argc, char **argv)
+/* Everything the command line says. */
+typedef struct pour_args {
+  shape_arg sa;        //!< the shape
+  pour_arg pa;         //!< the pour's physics and protocol
+  long replicas;       //!< K pours, seeds S..S+K-1
+  long threads;        //!< OpenMP threads (0 = OMP_NUM_THREADS)
+  const char *json;    //!< --json FILE
+  const char *dump;    //!< --dump FILE
+  const char *profile; //!< --profile FILE
+  const char *initial; //!< --write-initial PREFIX
+  int quiet, timers;
+} pour_args;
+
+/* Parse the command line into *a and check it: 0, -1 after --help, else the number of
+ * problems (each printed). */
+static int parse(int argc, char **argv, pour_args *a)
 {
-  shape_arg sa;
-  shape_arg_defaults(&sa);
-  pour_arg pa;
-  pour_arg_defaults(&pa);
-  long replicas = 1, threads = 0;
-  const char *json = NULL, *dump = NULL, *profile = NULL, *initial = NULL;
-  int quiet = 0, timers = 0;
+  *a = (pour_args){.replicas = 1};
+  shape_arg_defaults(&a->sa);
+  pour_arg_defaults(&a->pa);
   cli_opt opts[SHAPE_ARG_NOPTS + POUR_ARG_NOPTS + 8];
   int nopts = 0;
-  shape_arg_options(&sa, opts);
+  shape_arg_options(&a->sa, opts);
   nopts += SHAPE_ARG_NOPTS;
-  pour_arg_options(&pa, opts + nopts);
+  pour_arg_options(&a->pa, opts + nopts);
   nopts += POUR_ARG_NOPTS;
   const cli_opt more[] = {
-      {"replicas", 'K', CLI_INT, &replicas, 1, 10000, "K", "pours with seeds S..S+K-1 [1]", 0},
-      {"threads", 't', CLI_INT, &threads, 0, 1024, "T", "OpenMP threads (0 = OMP_NUM_THREADS) [0]", 0},
-      {"json", 0, CLI_STRING, &json, 1, 0, "FILE", "write the results as JSON", 0},
-      {"dump", 0, CLI_STRING, &dump, 1, 0, "FILE", "write the final packing (LAMMPS dump text)", 0},
-      {"profile", 0, CLI_STRING, &profile, 1, 0, "FILE", "write phi(z) as CSV", 0},
-      {"write-initial", 0, CLI_STRING, &initial, 1, 0, "PREFIX",
+      {"replicas", 'K', CLI_INT, &a->replicas, 1, 10000, "K", "pours with seeds S..S+K-1 [1]", 0},
+      {"threads", 't', CLI_INT, &a->threads, 0, 1024, "T", "OpenMP threads (0 = OMP_NUM_THREADS) [0]", 0},
+      {"json", 0, CLI_STRING, &a->json, 1, 0, "FILE", "write the results as JSON", 0},
+      {"dump", 0, CLI_STRING, &a->dump, 1, 0, "FILE", "write the final packing (LAMMPS dump text)", 0},
+      {"profile", 0, CLI_STRING, &a->profile, 1, 0, "FILE", "write phi(z) as CSV", 0},
+      {"write-initial", 0, CLI_STRING, &a->initial, 1, 0, "PREFIX",
        "write the inserted column (before the first step) as LAMMPS input: PREFIX.data and the "
        "fix rigid/small infile PREFIX.rigid (first replica)", 0},
-      {"timers", 0, CLI_FLAG, &timers, 0, 0, NULL, "print the step timer table", 0},
-      {"quiet", 'q', CLI_FLAG, &quiet, 0, 0, NULL, "no progress line", 0},
+      {"timers", 0, CLI_FLAG, &a->timers, 0, 0, NULL, "print the step timer table", 0},
+      {"quiet", 'q', CLI_FLAG, &a->quiet, 0, 0, NULL, "no progress line", 0},
   };
   for (unsigned k = 0; k < sizeof more / sizeof more[0]; k++) opts[nopts++] = more[k];
   int bad = cli_parse(CMD, argc, argv, 1, opts, nopts, NULL, 0, NULL, "[options]");
-  if (bad < 0) return 0;
-  bad += pour_arg_finish(CMD, &pa);
-  if (json) bad += output_check(CMD, "json", json);
-  if (dump) bad += output_check(CMD, "dump", dump);
-  if (profile) bad += output_check(CMD, "profile", profile);
-  if (initial) bad += output_check(CMD, "write-initial", initial);
-  if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
-  osp_params par = pa.par;
-  osp_pour_config cfg = pa.cfg;
-  long seed = pa.seed;
-  osp_shape shape;
-  if (shape_arg_build(CMD, &sa, &shape)) return 1;
+  if (bad < 0) return -1;
+  bad += pour_arg_finish(CMD, &a->pa);
+  if (a->json) bad += output_check(CMD, "json", a->json);
+  if (a->dump) bad += output_check(CMD, "dump", a->dump);
+  if (a->profile) bad += output_check(CMD, "profile", a->profile);
+  if (a->initial) bad += output_check(CMD, "write-initial", a->initial);
+  return bad;
+}
+
+/* The K pours and their results. */
+typedef struct pour_set {
+  osp_shape shape;         //!< the particle
+  osp_params par;          //!< the physics
+  osp_pour_config cfg;     //!< the protocol (particles resolved); replica k gets seed + k
+  long seed;               //!< seed of the first replica
+  int K;                   //!< replicas
+  int nthr;                //!< OpenMP threads
+  int outer;               //!< replicas poured at once
+  osp_pour_result *res;    //!< [K]
+  int *status;             //!< [K] osp_pour_run's status
+  char (*msg)[1024];       //!< [K] its message
+  osp_sim *keep;           //!< the first replica's system, when an output needs it
+} pour_set;
+
+static void set_free(pour_set *p)
+{
+  osp_sim_destroy(&p->keep);
+  free(p->res);
+  free(p->status);
+  free(p->msg);
+}
+
+/* The shape, the threads, the particle count; the header line; the result arrays.  0 or 1
+ * (problem printed). */
+static int setup(const pour_args *a, pour_set *p)
+{
+  p->par = a->pa.par;
+  p->cfg = a->pa.cfg;
+  p->seed = a->pa.seed;
+  shape_arg sa = a->sa;
+  if (shape_arg_build(CMD, &sa, &p->shape)) return 1;
 #ifdef _OPENMP
-  if (threads > 0) omp_set_num_threads((int)threads);
-  int nthr = omp_get_max_threads();
+  if (a->threads > 0) omp_set_num_threads((int)a->threads);
+  p->nthr = omp_get_max_threads();
 #else
-  int nthr = 1;
+  p->nthr = 1;
 #endif
-  int K = (int)replicas;
-  int outer = K > 1 ? (K < nthr ? K : nthr) : 1;
-  if (!quiet && isatty(2) && outer == 1) cfg.progress = progress_line;
-  cfg.particles = osp_pour_particles(&shape, &par, &cfg);
-  cfg.bed_d = 0.0;
+  const int K = p->K = (int)a->replicas, nthr = p->nthr;
+  p->outer = K > 1 ? (K < nthr ? K : nthr) : 1;
+  osp_pour_config *cfg = &p->cfg;
+  if (!a->quiet && isatty(2) && p->outer == 1) cfg->progress = progress_line;
+  cfg->particles = osp_pour_particles(&p->shape, &p->par, cfg);
+  cfg->bed_d = 0.0;
   char stiff[64];
-  if (cfg.stiffness > 0) snprintf(stiff, sizeof stiff, "E x %g", cfg.stiffness);
+  if (cfg->stiffness > 0) snprintf(stiff, sizeof stiff, "E x %g", cfg->stiffness);
   else snprintf(stiff, sizeof stiff, "E chosen per pour");
   printf("ospack pour: %s (%d sphere%s), %d particles, %d replica%s, %d thread%s, %s insertion, %s\n",
-         shape.name, shape.n, shape.n > 1 ? "s" : "", cfg.particles, K, K > 1 ? "s" : "", nthr,
-         nthr > 1 ? "s" : "", cfg.insert == OSP_INSERT_RAIN ? "rain" : "column", stiff);
+         p->shape.name, p->shape.n, p->shape.n > 1 ? "s" : "", cfg->particles, K, K > 1 ? "s" : "",
+         nthr, nthr > 1 ? "s" : "", cfg->insert == OSP_INSERT_RAIN ? "rain" : "column", stiff);
   fflush(stdout);
-  osp_pour_result *res = calloc((size_t)K, sizeof *res);
-  int *status = calloc((size_t)K, sizeof *status);
-  char (*msg)[1024] = calloc((size_t)K, sizeof *msg);
-  osp_sim *keep = NULL;
-  if (!res || !status || !msg) {
+  p->res = calloc((size_t)K, sizeof *p->res);
+  p->status = calloc((size_t)K, sizeof *p->status);
+  p->msg = calloc((size_t)K, sizeof *p->msg);
+  if (!p->res || !p->status || !p->msg) {
     cli_error(CMD, "out of memory");
     return 1;
   }
-#pragma omp parallel for num_threads(outer) schedule(dynamic)
-  for (int k = 0; k < K; k++) {
-    osp_pour_config c = cfg;
-    c.seed = (uint64_t)seed + (uint64_t)k;
-    osp_sim **kp = (k == 0 && (dump || profile || timers)) ? &keep : NULL;
-    initial_ctx ic = {initial, shape.name, c.seed};
-    if (k == 0 && initial) {
+  return 0;
+}
+
+/* The K pours, `outer` at once; the first keeps its system when --dump, --profile or --timers
+ * need it, and writes --write-initial. */
+static void run_pours(const pour_args *a, pour_set *p)
+{
+  const osp_shape *shape = &p->shape;
+#pragma omp parallel for num_threads(p->outer) schedule(dynamic)
+  for (int k = 0; k < p->K; k++) {
+    osp_pour_config c = p->cfg;
+    c.seed = (uint64_t)p->seed + (uint64_t)k;
+    osp_sim **kp = (k == 0 && (a->dump || a->profile || a->timers)) ? &p->keep : NULL;
+    initial_ctx ic = {a->initial, shape->name, c.seed};
+    if (k == 0 && a->initial) {
       c.on_start = write_initial;
       c.on_start_ctx = &ic;
     }
-    status[k] = osp_pour_run(&shape, &par, &c, &res[k], kp);
-    if (status[k]) snprintf(msg[k], sizeof msg[k], "%s", osp_error_message());
+    p->status[k] = osp_pour_run(shape, &p->par, &c, &p->res[k], kp);
+    if (p->status[k]) snprintf(p->msg[k], sizeof p->msg[k], "%s", osp_error_message());
   }
-  if (cfg.progress) fputc('\n', stderr);
+  if (p->cfg.progress) fputc('\n', stderr);
+}
+
+/* One line on stderr per failed replica, and the packing of the first when it was poured but
+ * could not be measured; the number of failed replicas. */
+static int report_failures(const pour_args *a, const pour_set *p)
+{
   int failed = 0;
-  for (int k = 0; k < K; k++)
-    if (status[k]) {
-      cli_error(CMD, "replica %d (seed %lld): %s", k, (long long)(seed + k), msg[k]);
+  for (int k = 0; k < p->K; k++)
+    if (p->status[k]) {
+      cli_error(CMD, "replica %d (seed %lld): %s", k, (long long)(p->seed + k), p->msg[k]);
       failed++;
     }
-  int rc = 0;
-  if (failed) {
-    rc = 1;
-    /* a packing that was poured but could not be measured is still written */
-    if (dump && keep && !res[0].phi_measured) {
-      if (osp_pour_write_dump(keep, dump)) cli_error(CMD, "%s", osp_error_message());
-      else fprintf(stderr, "ospack pour: phi was not measured; the packing of seed %lld is in '%s'\n",
-                   (long long)seed, dump);
-    }
-  } else {
-    double wall = 0, sps = 0, *v = malloc(2 * (size_t)K * sizeof *v);
-    if (!v) {
-      cli_error(CMD, "out of memory");
-      osp_sim_destroy(&keep);
-      free(res);
-      free(status);
-      free(msg);
-      return 1;
-    }
-    for (int k = 0; k < K; k++) {
-      v[k] = res[k].phi.phi;
-      v[K + k] = res[k].phi.phi_com;
-      wall += res[k].wall_seconds;
-      sps += res[k].sphere_steps_per_second;
-    }
-    double mean, mc, err = res[0].phi.phi_err, errc = 0.0;
-    replica_mean_err(v, K, &mean, &err);
-    replica_mean_err(v + K, K, &mc, &errc);
-    free(v);
-    for (int k = 0; k < K; k++) {
-      const osp_pour_result *r = &res[k];
-      printf("seed %-6lld phi = %.4f  phi_com = %.4f  thirds %.4f %.4f %.4f  steps %ld  t = %.3f s  %s  %.1f s  %.3g sphere-steps/s\n",
-             (long long)(seed + k), r->phi.phi, r->phi.phi_com, r->phi.third[0], r->phi.third[1],
-             r->phi.third[2], r->steps, r->sim_time, osp_stop_names[r->stop], r->wall_seconds,
-             r->sphere_steps_per_second);
-      printf("            E x %.4g (%s: expected overlaps %.3f impact at %.2f m/s, %.3f static, of the "
-             "smallest radius; deepest seen %.3f), %d layer%s, dt %.3e s\n",
-             r->stiffness, osp_stiffness_by_names[r->stiffness_by], r->overlap_impact, r->v_design,
-             r->overlap_static, r->overlap_seen, r->layers, r->layers > 1 ? "s" : "", r->dt);
-      if (r->column_stretch > 1.0)
-        printf("            insertion jammed at --column-phi %g: the column %.3gx as tall\n",
-               cfg.phi_column, r->column_stretch);
-    }
-    printf("phi = %.4f +- %.4f (%s)   phi_com = %.4f +- %.4f   slab %.2f-%.2f mm, d = %.3f mm\n",
-           mean, err, K > 1 ? "standard error over replicas" : "integration bound", mc, errc,
-           1e3 * res[0].phi.z_lo, 1e3 * res[0].phi.z_hi, 1e3 * res[0].phi.d);
-    if (timers && keep) osp_sim_print_timers(keep, stdout);
-    if (json) {
-      json_t *reps = json_array();
-      for (int k = 0; k < K; k++) json_array_append_new(reps, result_json(&res[k], (unsigned long long)(seed + k)));
-      json_t *o = json_pack("{s:s, s:i, s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:f, s:f, s:i, s:i,"
-                            " s:f, s:f, s:f, s:f, s:f, s:f, s:s, s:s, s:o}",
-                            "shape", shape.name, "shape_spheres", shape.n, "phi", mean, "phi_err", err,
-                            "phi_com", mc, "phi_com_err", errc, "particles", res[0].particles,
-                            "spheres", res[0].spheres, "steps", (json_int_t)res[0].steps,
-                            "settled", res[0].settled, "wall_seconds", wall,
-                            "sphere_steps_per_second", sps / K, "replicas", K, "threads", nthr,
-                            "stiffness", res[0].stiffness, "E", par.E * res[0].stiffness, "restitution", par.e,
-                            "alpha", res[0].alpha,
-                            "dt", res[0].dt, "box", res[0].box, "compiler", OSP_COMPILER, "flags",
-                            OSP_BUILD_FLAGS, "runs", reps);
-      rc |= json_write_atomic(CMD, o, json);
-      json_decref(o);
-    }
-    if (dump && keep && osp_pour_write_dump(keep, dump)) {
-      cli_error(CMD, "%s", osp_error_message());
-      rc = 1;
-    }
-    if (profile && keep) rc |= write_profile(keep, shape.d_bounding, profile);
+  /* a packing that was poured but could not be measured is still written */
+  if (failed && a->dump && p->keep && !p->res[0].phi_measured) {
+    if (osp_pour_write_dump(p->keep, a->dump)) cli_error(CMD, "%s", osp_error_message());
+    else fprintf(stderr, "ospack pour: phi was not measured; the packing of seed %lld is in '%s'\n",
+                 (long long)p->seed, a->dump);
   }
-  osp_sim_destroy(&keep);
-  free(res);
-  free(status);
-  free(msg);
+  return failed;
+}
+
+/* phi and phi_com over the replicas: mean and error (the integration bound for one). */
+typedef struct pour_means {
+  double phi, phi_err, phi_com, phi_com_err;
+} pour_means;
+
+static int replica_means(const pour_set *p, pour_means *m)
+{
+  const int K = p->K;
+  double *v = malloc(2 * (size_t)K * sizeof *v);
+  if (!v) {
+    cli_error(CMD, "out of memory");
+    return 1;
+  }
+  for (int k = 0; k < K; k++) {
+    v[k] = p->res[k].phi.phi;
+    v[K + k] = p->res[k].phi.phi_com;
+  }
+  m->phi_err = p->res[0].phi.phi_err;
+  m->phi_com_err = 0.0;
+  replica_mean_err(v, K, &m->phi, &m->phi_err);
+  replica_mean_err(v + K, K, &m->phi_com, &m->phi_com_err);
+  free(v);
+  return 0;
+}
+
+/* Two lines per replica and the summary line on stdout. */
+static void print_results(const pour_set *p, const pour_means *m)
+{
+  const int K = p->K;
+  for (int k = 0; k < K; k++) {
+    const osp_pour_result *r = &p->res[k];
+    printf("seed %-6lld phi = %.4f  phi_com = %.4f  thirds %.4f %.4f %.4f  steps %ld  t = %.3f s  %s  %.1f s  %.3g sphere-steps/s\n",
+           (long long)(p->seed + k), r->phi.phi, r->phi.phi_com, r->phi.third[0], r->phi.third[1],
+           r->phi.third[2], r->steps, r->sim_time, osp_stop_names[r->stop], r->wall_seconds,
+           r->sphere_steps_per_second);
+    printf("            E x %.4g (%s: expected overlaps %.3f impact at %.2f m/s, %.3f static, of the "
+           "smallest radius; deepest seen %.3f), %d layer%s, dt %.3e s\n",
+           r->stiffness, osp_stiffness_by_names[r->stiffness_by], r->overlap_impact, r->v_design,
+           r->overlap_static, r->overlap_seen, r->layers, r->layers > 1 ? "s" : "", r->dt);
+    if (r->column_stretch > 1.0)
+      printf("            insertion jammed at --column-phi %g: the column %.3gx as tall\n",
+             p->cfg.phi_column, r->column_stretch);
+  }
+  const osp_phi_result *ph = &p->res[0].phi;
+  printf("phi = %.4f +- %.4f (%s)   phi_com = %.4f +- %.4f   slab %.2f-%.2f mm, d = %.3f mm\n",
+         m->phi, m->phi_err, K > 1 ? "standard error over replicas" : "integration bound",
+         m->phi_com, m->phi_com_err, 1e3 * ph->z_lo, 1e3 * ph->z_hi, 1e3 * ph->d);
+}
+
+/* --json FILE: the means, the run configuration and every replica.  0 or 1 (problem printed). */
+static int write_json(const pour_set *p, const pour_means *m, const char *path)
+{
+  const int K = p->K;
+  const osp_pour_result *r0 = &p->res[0];
+  double wall = 0, sps = 0;
+  for (int k = 0; k < K; k++) {
+    wall += p->res[k].wall_seconds;
+    sps += p->res[k].sphere_steps_per_second;
+  }
+  json_t *reps = json_array();
+  for (int k = 0; k < K; k++) json_array_append_new(reps, result_json(&p->res[k], (unsigned long long)(p->seed + k)));
+  json_t *o = json_pack("{s:s, s:i, s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:f, s:f, s:i, s:i,"
+                        " s:f, s:f, s:f, s:f, s:f, s:f, s:s, s:s, s:o}",
+                        "shape", p->shape.name, "shape_spheres", p->shape.n, "phi", m->phi, "phi_err",
+                        m->phi_err, "phi_com", m->phi_com, "phi_com_err", m->phi_com_err, "particles",
+                        r0->particles, "spheres", r0->spheres, "steps", (json_int_t)r0->steps,
+                        "settled", r0->settled, "wall_seconds", wall,
+                        "sphere_steps_per_second", sps / K, "replicas", K, "threads", p->nthr,
+                        "stiffness", r0->stiffness, "E", p->par.E * r0->stiffness, "restitution", p->par.e,
+                        "alpha", r0->alpha,
+                        "dt", r0->dt, "box", r0->box, "compiler", OSP_COMPILER, "flags",
+                        OSP_BUILD_FLAGS, "runs", reps);
+  int rc = json_write_atomic(CMD, o, path);
+  json_decref(o);
+  return rc;
+}
+
+/* Every replica succeeded: the results on stdout, the timers, and the output files; the exit
+ * status. */
+static int report(const pour_args *a, const pour_set *p)
+{
+  pour_means m;
+  if (replica_means(p, &m)) return 1;
+  print_results(p, &m);
+  if (a->timers && p->keep) osp_sim_print_timers(p->keep, stdout);
+  int rc = 0;
+  if (a->json) rc |= write_json(p, &m, a->json);
+  if (a->dump && p->keep && osp_pour_write_dump(p->keep, a->dump)) {
+    cli_error(CMD, "%s", osp_error_message());
+    rc = 1;
+  }
+  if (a->profile && p->keep) rc |= write_profile(p->keep, p->shape.d_bounding, a->profile);
+  return rc;
+}
+
+int cmd_pour(int argc, char **argv)
+{
+  pour_args a;
+  int bad = parse(argc, argv, &a);
+  if (bad < 0) return 0;
+  if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  pour_set p = {0};
+  int rc = setup(&a, &p);
+  if (!rc) {
+    run_pours(&a, &p);
+    rc = report_failures(&a, &p) ? 1 : report(&a, &p);
+  }
+  set_free(&p);
   return rc;
 }

@@ -150,43 +150,24 @@ static json_t *results_json(const osp_shape *s, double vref, const char *vref_wh
   return o;
 }
 
-int cmd_shape(int argc, char **argv)
+/* Everything the command line says. */
+typedef struct shape_args {
+  osp_preset_args pa; //!< the preset's parameters
+  const char *preset; //!< --preset NAME
+  const char *file;   //!< or a shape file
+  const char *out;    //!< -o FILE
+  const char *json;   //!< --json FILE
+  const char *axes_s; //!< --axes A,B,C as given
+  double volume;      //!< --volume V (0: as built)
+  long n;             //!< --n
+} shape_args;
+
+/* The choice of preset or file, the flags each applies to, --axes, the outputs; the number of
+ * problems (each printed). */
+static int check_args(shape_args *a, const cli_opt *opts, int nopts)
 {
-  osp_preset_args pa;
-  osp_preset_defaults(&pa);
-  const char *preset = NULL, *out = NULL, *json = NULL, *axes_s = NULL;
-  double volume = 0;
-  long n = 0;
-  char help_preset[256];
-  snprintf(help_preset, sizeof help_preset, "named shape: %s", osp_shape_preset_names());
-  cli_opt opts[2 + SHAPE_PRESET_NOPTS + 3] = {
-      {"preset", 'p', CLI_STRING, &preset, 0, -1, "NAME", help_preset, 0},
-  };
-  shape_preset_options(&pa, &n, &axes_s, opts + 1);
-  for (int k = 1; k <= SHAPE_PRESET_NOPTS; k++) { /* this command's short names */
-    if (!strcmp(opts[k].name, "n")) opts[k].shortname = 'n';
-    if (!strcmp(opts[k].name, "radius")) opts[k].shortname = 'a';
-  }
-  int k0 = 1 + SHAPE_PRESET_NOPTS;
-  const cli_opt rest[] = {
-      {"volume", 0, CLI_REAL, &volume, 1e-36, 1e9, "V",
-       "scale the shape to this union volume in m^3", 0},
-      {"output", 'o', CLI_STRING, &out, 0, -1, "FILE",
-       "write the shape file (JSON, principal frame)", 0},
-      {"json", 0, CLI_STRING, &json, 0, -1, "FILE", "write the results as JSON", 0},
-  };
-  for (size_t k = 0; k < sizeof rest / sizeof rest[0]; k++) opts[k0 + k] = rest[k];
-  const int nopts = k0 + (int)(sizeof rest / sizeof rest[0]);
-  const char *pos[1] = {NULL};
-  int npos = 0;
-  int rc = cli_parse(CMD, argc, argv, 1, opts, nopts, pos, 1, &npos,
-                     "(--preset NAME [options] | FILE) [--volume V] [-o FILE] [--json FILE]");
-  if (rc < 0) return 0;
-  int bad = rc;
-  const char *file = npos ? pos[0] : NULL;
-  /* after a parse problem a stray word may be an unknown option's value: judge the
-   * preset/file choice only on a clean command line */
-  if (rc > 0) return 1;
+  int bad = 0;
+  const char *preset = a->preset, *file = a->file;
   if (preset && file) {
     cli_error(CMD, "give either --preset NAME or a shape FILE, not both");
     bad++;
@@ -213,83 +194,145 @@ int cmd_shape(int argc, char **argv)
       }
     }
   }
-  if (axes_s && parse_axes(axes_s, pa.axes)) {
-    cli_error(CMD, "--axes expects three positive numbers A,B,C in metres, got '%s'", axes_s);
+  if (a->axes_s && parse_axes(a->axes_s, a->pa.axes)) {
+    cli_error(CMD, "--axes expects three positive numbers A,B,C in metres, got '%s'", a->axes_s);
     bad++;
   }
-  if (out && json && strcmp(out, json) == 0) {
-    cli_error(CMD, "-o and --json name the same file '%s'", out);
+  if (a->out && a->json && strcmp(a->out, a->json) == 0) {
+    cli_error(CMD, "-o and --json name the same file '%s'", a->out);
     bad++;
   }
-  if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  return bad;
+}
 
-  osp_shape *s = malloc(sizeof *s);
-  if (!s) {
-    cli_error(CMD, "out of memory");
-    return 1;
+/* Parse the command line into *a and check it: 0, -1 after --help, else the number of
+ * problems (each printed). */
+static int parse(int argc, char **argv, shape_args *a)
+{
+  *a = (shape_args){0};
+  osp_preset_defaults(&a->pa);
+  char help_preset[256];
+  snprintf(help_preset, sizeof help_preset, "named shape: %s", osp_shape_preset_names());
+  cli_opt opts[2 + SHAPE_PRESET_NOPTS + 3] = {
+      {"preset", 'p', CLI_STRING, &a->preset, 0, -1, "NAME", help_preset, 0},
+  };
+  shape_preset_options(&a->pa, &a->n, &a->axes_s, opts + 1);
+  for (int k = 1; k <= SHAPE_PRESET_NOPTS; k++) { /* this command's short names */
+    if (!strcmp(opts[k].name, "n")) opts[k].shortname = 'n';
+    if (!strcmp(opts[k].name, "radius")) opts[k].shortname = 'a';
   }
-  double vref;
-  char vref_what[96];
-  if (preset) {
-    pa.n = (int)n;
-    rc = osp_shape_preset(s, preset, &pa);
-    vref = 4.0 / 3.0 * OSP_PI * pa.a * pa.a * pa.a;
-    snprintf(vref_what, sizeof vref_what, "volumes of a sphere of radius a = %g m", pa.a);
+  int k0 = 1 + SHAPE_PRESET_NOPTS;
+  const cli_opt rest[] = {
+      {"volume", 0, CLI_REAL, &a->volume, 1e-36, 1e9, "V",
+       "scale the shape to this union volume in m^3", 0},
+      {"output", 'o', CLI_STRING, &a->out, 0, -1, "FILE",
+       "write the shape file (JSON, principal frame)", 0},
+      {"json", 0, CLI_STRING, &a->json, 0, -1, "FILE", "write the results as JSON", 0},
+  };
+  for (size_t k = 0; k < sizeof rest / sizeof rest[0]; k++) opts[k0 + k] = rest[k];
+  const int nopts = k0 + (int)(sizeof rest / sizeof rest[0]);
+  const char *pos[1] = {NULL};
+  int npos = 0;
+  int rc = cli_parse(CMD, argc, argv, 1, opts, nopts, pos, 1, &npos,
+                     "(--preset NAME [options] | FILE) [--volume V] [-o FILE] [--json FILE]");
+  if (rc < 0) return -1;
+  a->file = npos ? pos[0] : NULL;
+  /* after a parse problem a stray word may be an unknown option's value: judge the
+   * preset/file choice only on a clean command line */
+  if (rc > 0) return rc;
+  return check_args(a, opts, nopts);
+}
+
+/* The volume the report compares with: a sphere of the preset's radius a, or the shape file's
+ * largest sphere (scaled with --volume). */
+typedef struct shape_vref {
+  double v;       //!< m^3
+  char what[96];  //!< what v is, in words
+} shape_vref;
+
+/* Build the preset or read the file, and scale it to --volume.  0 or 1 (problem printed). */
+static int build(shape_args *a, osp_shape *s, shape_vref *ref)
+{
+  int rc;
+  if (a->preset) {
+    osp_preset_args *pa = &a->pa;
+    pa->n = (int)a->n;
+    rc = osp_shape_preset(s, a->preset, pa);
+    ref->v = 4.0 / 3.0 * OSP_PI * pa->a * pa->a * pa->a;
+    snprintf(ref->what, sizeof ref->what, "volumes of a sphere of radius a = %g m", pa->a);
   } else {
-    rc = osp_shape_read(s, file);
+    rc = osp_shape_read(s, a->file);
     double rmax = 0;
     for (int i = 0; rc == 0 && i < s->n; i++)
       if (s->r[i] > rmax) rmax = s->r[i];
-    vref = 4.0 / 3.0 * OSP_PI * rmax * rmax * rmax;
-    snprintf(vref_what, sizeof vref_what, "volumes of its largest sphere, radius %g m", rmax);
+    ref->v = 4.0 / 3.0 * OSP_PI * rmax * rmax * rmax;
+    snprintf(ref->what, sizeof ref->what, "volumes of its largest sphere, radius %g m", rmax);
   }
-  if (rc == 0 && volume > 0) {
-    double f = cbrt(volume / s->volume);
-    rc = osp_shape_scale_to_volume(s, volume);
-    vref *= f * f * f;
-    snprintf(vref_what + strlen(vref_what), sizeof vref_what - strlen(vref_what), ", scaled");
+  if (rc == 0 && a->volume > 0) {
+    double f = cbrt(a->volume / s->volume);
+    rc = osp_shape_scale_to_volume(s, a->volume);
+    ref->v *= f * f * f;
+    snprintf(ref->what + strlen(ref->what), sizeof ref->what - strlen(ref->what), ", scaled");
   }
   if (rc) {
     cli_error(CMD, "%s", osp_error_message());
-    free(s);
     return 1;
   }
+  return 0;
+}
 
-  /* open every output first, so that a bad path leaves nothing behind */
+/* -o FILE and --json FILE, every output opened first so that a bad path leaves nothing
+ * behind.  0 or 1 (problem printed). */
+static int write_outputs(const shape_args *a, const osp_shape *s, const shape_vref *ref)
+{
   osp_afile aj;
-  json_t *res = NULL;
+  const char *json = a->json;
   if (json) {
     if (osp_afile_open(&aj, json)) {
       cli_error(CMD, "%s", osp_error_message());
-      free(s);
       return 1;
     }
-    res = results_json(s, vref, vref_what);
+    json_t *res = results_json(s, ref->v, ref->what);
     if (!res || json_dumpf(res, aj.fp, JSON_INDENT(2) | JSON_REAL_PRECISION(17)) != 0 ||
         fputc('\n', aj.fp) == EOF) {
       osp_afile_abort(&aj);
       json_decref(res);
       cli_error(CMD, "cannot write '%s'", json);
-      free(s);
       return 1;
     }
     json_decref(res);
   }
-  if (out && osp_shape_write(s, out)) {
+  if (a->out && osp_shape_write(s, a->out)) {
     cli_error(CMD, "%s", osp_error_message());
     if (json) osp_afile_abort(&aj);
-    free(s);
     return 1;
   }
   if (json && osp_afile_commit(&aj)) {
     cli_error(CMD, "%s", osp_error_message());
-    free(s);
     return 1;
   }
-  report(stdout, s, vref, vref_what);
-  if (out) printf("  wrote shape file %s\n", out);
-  if (json) printf("  wrote results %s\n", json);
-  free(s);
   return 0;
+}
+
+int cmd_shape(int argc, char **argv)
+{
+  shape_args a;
+  int bad = parse(argc, argv, &a);
+  if (bad < 0) return 0;
+  if (bad) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  osp_shape *s = malloc(sizeof *s);
+  if (!s) {
+    cli_error(CMD, "out of memory");
+    return 1;
+  }
+  shape_vref ref;
+  int rc = build(&a, s, &ref) || write_outputs(&a, s, &ref);
+  if (!rc) {
+    report(stdout, s, ref.v, ref.what);
+    if (a.out) printf("  wrote shape file %s\n", a.out);
+    if (a.json) printf("  wrote results %s\n", a.json);
+  }
+  free(s);
+  return rc;
 }

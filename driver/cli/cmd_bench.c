@@ -220,53 +220,61 @@ static int suite_run(const bench_opts *o, const bench_template *t, bench_table *
   return st;
 }
 
-int cmd_bench(int argc, char **argv)
+/* The suite argv[1] names (steps without one).  0: go on with *suite; 1: --help printed; 2:
+ * unknown suite (problem printed); 3: a suite with its own command line, run it. */
+static int choose_suite(int argc, char **argv, const bench_suite **suite)
 {
-  const bench_suite *suite = &suites[0];
-  int first = 1;
+  *suite = &suites[0];
   if (argc >= 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
                     strcmp(argv[1], "help") == 0)) {
     usage(stdout);
-    return 0;
+    return 1;
   }
-  if (argc >= 2 && argv[1][0] != '-') {
-    suite = NULL;
-    for (int i = 0; i < nsuites; i++)
-      if (strcmp(argv[1], suites[i].name) == 0) suite = &suites[i];
-    if (!suite) {
-      cli_error("bench", "unknown suite '%s' (see ospack bench --help)", argv[1]);
-      return 1;
-    }
-    if (suite->main) return suite->main(argc - 1, argv + 1);
-    first = 2;
+  if (argc < 2 || argv[1][0] == '-') return 0;
+  *suite = NULL;
+  for (int i = 0; i < nsuites; i++)
+    if (strcmp(argv[1], suites[i].name) == 0) *suite = &suites[i];
+  if (!*suite) {
+    cli_error("bench", "unknown suite '%s' (see ospack bench --help)", argv[1]);
+    return 2;
   }
+  return (*suite)->main ? 3 : 0;
+}
 
-  bench_opts o = {10000, 0, 5, 1, 0, 300, 200, 0.4, NULL, NULL, NULL, 0, 0, 0, 0, 0, 0};
-  const int M = S_STEPS | S_THREADS | S_SCALING | S_RUN | S_ALL; /* suites on a bed */
+/* The suites run on a bed (they take the template and bed options). */
+#define BED_SUITES (S_STEPS | S_THREADS | S_SCALING | S_RUN | S_ALL)
+
+/* Parse the options the suite accepts, from argv[first], into *o and check them: 0, -1 after
+ * --help, else the number of problems (each printed as "ospack CMD: ..."). */
+static int parse(int argc, char **argv, int first, const bench_suite *suite, const char *cmd,
+                 bench_opts *o)
+{
+  *o = (bench_opts){10000, 0, 5, 1, 0, 300, 200, 0.4, NULL, NULL, NULL, 0, 0, 0, 0, 0, 0};
+  const int M = BED_SUITES;
   opt_entry table[] = {
-      {{"particles", 'N', CLI_INT, &o.particles, 1, 400000, "N",
+      {{"particles", 'N', CLI_INT, &o->particles, 1, 400000, "N",
         "particles in the bed [10000; scaling: the largest size, 100000]", 0}, M},
-      {{"threads", 't', CLI_INT, &o.threads, 0, 1024, "T", "OpenMP threads (0 = OMP_NUM_THREADS) [0]", 0},
+      {{"threads", 't', CLI_INT, &o->threads, 0, 1024, "T", "OpenMP threads (0 = OMP_NUM_THREADS) [0]", 0},
        S_STEPS | S_SCALING | S_RUN | S_STRUCTURE | S_ALL},
-      {{"repeats", 'r', CLI_INT, &o.repeats, 1, BENCH_REPEATS_CAP, "R", "samples per measurement [5; run: 1]", 0},
+      {{"repeats", 'r', CLI_INT, &o->repeats, 1, BENCH_REPEATS_CAP, "R", "samples per measurement [5; run: 1]", 0},
        S_STEPS | S_PEAK | S_THREADS | S_SCALING | S_RUN | S_ALL},
-      {{"json", 0, CLI_STRING, &o.json, 0, -1, "FILE", "write the results as a JSON list", 0},
+      {{"json", 0, CLI_STRING, &o->json, 0, -1, "FILE", "write the results as a JSON list", 0},
        S_STEPS | S_PEAK | S_THREADS | S_SCALING | S_RUN | S_ALL},
-      {{"seed", 's', CLI_INT, &o.seed, 0, 2147483647, "S", "seed of the template pour [1]", 0}, M},
-      {{"steps", 0, CLI_INT, &o.steps, 1, 100000000, "K",
+      {{"seed", 's', CLI_INT, &o->seed, 0, 2147483647, "S", "seed of the template pour [1]", 0}, M},
+      {{"steps", 0, CLI_INT, &o->steps, 1, 100000000, "K",
         "whole steps per sample [about 3e6 sphere-steps; run: 2000; scaling: 40 at every size]", 0},
        S_STEPS | S_THREADS | S_SCALING | S_RUN},
-      {{"template", 0, CLI_INT, &o.template_n, 60, 20000, "N", "particles in the template pour [300]", 0}, M},
-      {{"template-time", 0, CLI_REAL, &o.template_time, 0.05, 10, "S",
+      {{"template", 0, CLI_INT, &o->template_n, 60, 20000, "N", "particles in the template pour [300]", 0}, M},
+      {{"template-time", 0, CLI_REAL, &o->template_time, 0.05, 10, "S",
         "simulated time of the template pour [s] [0.4]", 0}, M},
-      {{"relax", 0, CLI_INT, &o.relax, 0, 1000000, "K",
+      {{"relax", 0, CLI_INT, &o->relax, 0, 1000000, "K",
         "steps at the real stiffness before timing (enough for the candidate skin to narrow) [200; run: 0]", 0}, M},
-      {{"million", 0, CLI_FLAG, &o.million, 0, -1, NULL, "add the 1,000,002-sphere bed (333,334 trimers)", 0},
+      {{"million", 0, CLI_FLAG, &o->million, 0, -1, NULL, "add the 1,000,002-sphere bed (333,334 trimers)", 0},
        S_SCALING},
-      {{"csv", 0, CLI_STRING, &o.csv, 0, -1, "FILE", "write the scaling points as CSV", 0}, S_SCALING},
-      {{"write-lammps", 0, CLI_STRING, &o.lammps, 0, -1, "PREFIX",
+      {{"csv", 0, CLI_STRING, &o->csv, 0, -1, "FILE", "write the scaling points as CSV", 0}, S_SCALING},
+      {{"write-lammps", 0, CLI_STRING, &o->lammps, 0, -1, "PREFIX",
         "write the bed as PREFIX.data + PREFIX.rigid (LAMMPS) before running", 0}, S_RUN},
-      {{"quick", 0, CLI_FLAG, &o.quick, 0, -1, NULL, "shorter ceiling loops and phi samples", 0},
+      {{"quick", 0, CLI_FLAG, &o->quick, 0, -1, NULL, "shorter ceiling loops and phi samples", 0},
        S_STEPS | S_PEAK | S_THREADS | S_SCALING | S_ALL},
   };
   const int ntable = (int)(sizeof table / sizeof table[0]);
@@ -277,77 +285,87 @@ int cmd_bench(int argc, char **argv)
       idx[nopts] = i;
       opts[nopts++] = table[i].opt;
     }
-  char cmd[32];
-  snprintf(cmd, sizeof cmd, "bench %s", suite->name);
   int bad = cli_parse(cmd, argc, argv, first, opts, nopts, NULL, 0, NULL, "[options]");
-  if (bad < 0) return 0;
-  if (bad > 0) return 1;
+  if (bad != 0) return bad;
   for (int k = 0; k < nopts; k++) {
     const char *nm = table[idx[k]].opt.name;
     if (!opts[k].seen) continue;
-    if (!strcmp(nm, "particles")) o.seen_particles = 1;
-    if (!strcmp(nm, "repeats")) o.seen_repeats = 1;
-    if (!strcmp(nm, "steps")) o.seen_steps = 1;
-    if (!strcmp(nm, "relax")) o.seen_relax = 1;
+    if (!strcmp(nm, "particles")) o->seen_particles = 1;
+    if (!strcmp(nm, "repeats")) o->seen_repeats = 1;
+    if (!strcmp(nm, "steps")) o->seen_steps = 1;
+    if (!strcmp(nm, "relax")) o->seen_relax = 1;
   }
   if (suite->mask == S_RUN) {
-    if (!o.seen_repeats) o.repeats = 1;
-    if (!o.seen_steps) o.steps = 2000;
-    if (!o.seen_relax) o.relax = 0;
+    if (!o->seen_repeats) o->repeats = 1;
+    if (!o->seen_steps) o->steps = 2000;
+    if (!o->seen_relax) o->relax = 0;
   }
-  if (suite->mask & S_SCALING && o.million && o.seen_particles && o.particles > 100000) {
-    cli_error(cmd, "--particles %ld with --million: the largest regular size is 100000", o.particles);
+  if (suite->mask & S_SCALING && o->million && o->seen_particles && o->particles > 100000) {
+    cli_error(cmd, "--particles %ld with --million: the largest regular size is 100000", o->particles);
     return 1;
   }
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
-  if (o.threads > 0) bench_set_threads((int)o.threads);
+  return 0;
+}
 
-  osp_afile af, afc;
-  memset(&af, 0, sizeof af);
-  if (o.json && osp_afile_open(&af, o.json) != OSP_OK) { /* fail before the long runs */
+/* --json opened and --csv tried before the long runs, so that a bad path fails early.  0 or
+ * 1 (problem printed; nothing left open). */
+static int open_outputs(const bench_opts *o, const char *cmd, osp_afile *af)
+{
+  osp_afile afc;
+  memset(af, 0, sizeof *af);
+  if (o->json && osp_afile_open(af, o->json) != OSP_OK) {
     cli_error(cmd, "%s", osp_error_message());
     return 1;
   }
-  if (o.csv && osp_afile_open(&afc, o.csv) != OSP_OK) {
+  if (o->csv && osp_afile_open(&afc, o->csv) != OSP_OK) {
     cli_error(cmd, "%s", osp_error_message());
-    if (o.json) osp_afile_abort(&af);
+    if (o->json) osp_afile_abort(af);
     return 1;
   }
-  if (o.csv) osp_afile_abort(&afc); /* writable: the suite writes it at the end */
+  if (o->csv) osp_afile_abort(&afc); /* writable: the suite writes it at the end */
+  return 0;
+}
 
-  bench_table tab = {0};
+/* The template pour the bed suites tile their beds from; its note on stdout. */
+static int template_pour(const bench_opts *o, bench_template *tmpl)
+{
+  bench_template_config tc;
+  bench_template_defaults(&tc);
+  tc.seed = (uint64_t)o->seed;
+  tc.t_max = o->template_time;
+  if (o->template_n != tc.particles) tc.box_d *= sqrt((double)o->template_n / tc.particles);
+  tc.particles = (int)o->template_n;
+  int st = bench_template_pour(tmpl, NULL, &tc);
+  if (!st) note_template(tmpl, stdout);
+  return st;
+}
+
+/* The suite (every one in turn for all), its rows into tab; an OSP_* status. */
+static int run_suites(const bench_suite *suite, const bench_opts *o, bench_table *tab)
+{
+  const int mask = suite->mask;
   bench_peak pk;
   bench_template tmpl;
   memset(&tmpl, 0, sizeof tmpl);
-  int st = OSP_OK, need_bed = suite->mask & M;
-  int need_peak = suite->mask & (S_PEAK | S_STEPS | S_THREADS | S_ALL);
-  if (need_peak) {
-    bench_opts po = o;
-    if (!(suite->mask & (S_PEAK | S_ALL))) po.quick = 1, po.repeats = 7; /* ceilings for the limits */
-    st = suite_peak(&po, &pk, &tab, suite->mask & (S_PEAK | S_ALL));
+  int st = OSP_OK;
+  if (mask & (S_PEAK | S_STEPS | S_THREADS | S_ALL)) {
+    bench_opts po = *o;
+    if (!(mask & (S_PEAK | S_ALL))) po.quick = 1, po.repeats = 7; /* ceilings for the limits */
+    st = suite_peak(&po, &pk, tab, mask & (S_PEAK | S_ALL));
   }
-  if (!st && need_bed) {
-    bench_template_config tc;
-    bench_template_defaults(&tc);
-    tc.seed = (uint64_t)o.seed;
-    tc.t_max = o.template_time;
-    if (o.template_n != tc.particles) tc.box_d *= sqrt((double)o.template_n / tc.particles);
-    tc.particles = (int)o.template_n;
-    st = bench_template_pour(&tmpl, NULL, &tc);
-    if (!st) note_template(&tmpl, stdout);
+  if (!st && mask & BED_SUITES) st = template_pour(o, &tmpl);
+  if (!st && mask & (S_STEPS | S_ALL)) st = suite_steps(o, &tmpl, &pk, tab);
+  if (!st && mask & (S_THREADS | S_ALL)) st = suite_threads(o, &tmpl, &pk, tab);
+  if (!st && mask & (S_SCALING | S_ALL)) {
+    bench_opts so = *o;
+    if (mask & S_ALL) so.million = 0;
+    if (!o->seen_steps) so.steps = 40; /* about one candidate-scan period, at every size */
+    st = suite_scaling(&so, &tmpl, tab);
   }
-  if (!st && suite->mask & (S_STEPS | S_ALL)) st = suite_steps(&o, &tmpl, &pk, &tab);
-  if (!st && suite->mask & (S_THREADS | S_ALL)) st = suite_threads(&o, &tmpl, &pk, &tab);
-  if (!st && suite->mask & (S_SCALING | S_ALL)) {
-    bench_opts so = o;
-    if (suite->mask & S_ALL) so.million = 0;
-    if (!o.seen_steps) so.steps = 40; /* about one candidate-scan period, at every size */
-    st = suite_scaling(&so, &tmpl, &tab);
-  }
-  if (!st && suite->mask & S_RUN) st = suite_run(&o, &tmpl, &tab);
-  if (!st && suite->mask & (S_STRUCTURE | S_ALL)) st = bench_structure_run(stdout) ? OSP_EFAILED : OSP_OK;
-  if (!st && suite->mask & (S_UNION | S_ALL)) st = bench_union_run(stdout) ? OSP_EFAILED : OSP_OK;
-  if (!st && suite->mask & S_ALL) {
+  if (!st && mask & S_RUN) st = suite_run(o, &tmpl, tab);
+  if (!st && mask & (S_STRUCTURE | S_ALL)) st = bench_structure_run(stdout) ? OSP_EFAILED : OSP_OK;
+  if (!st && mask & (S_UNION | S_ALL)) st = bench_union_run(stdout) ? OSP_EFAILED : OSP_OK;
+  if (!st && mask & S_ALL) {
     char a0[] = "cmaes", a1[] = "--quick";
     char *av[] = {a0, a1, NULL};
     printf("\n");
@@ -355,7 +373,29 @@ int cmd_bench(int argc, char **argv)
     if (st) osp_error_set(st, __FILE__, __LINE__, "the cmaes suite failed");
   }
   bench_template_free(&tmpl);
+  return st;
+}
 
+int cmd_bench(int argc, char **argv)
+{
+  const bench_suite *suite;
+  int ch = choose_suite(argc, argv, &suite);
+  if (ch == 1) return 0;
+  if (ch == 2) return 1;
+  if (ch == 3) return suite->main(argc - 1, argv + 1);
+  const int first = argc >= 2 && argv[1][0] != '-' ? 2 : 1;
+  char cmd[32];
+  snprintf(cmd, sizeof cmd, "bench %s", suite->name);
+  bench_opts o;
+  int bad = parse(argc, argv, first, suite, cmd, &o);
+  if (bad < 0) return 0;
+  if (bad > 0) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (o.threads > 0) bench_set_threads((int)o.threads);
+  osp_afile af;
+  if (open_outputs(&o, cmd, &af)) return 1;
+  bench_table tab = {0};
+  int st = run_suites(suite, &o, &tab);
   if (o.json) {
     if (st) {
       osp_afile_abort(&af);

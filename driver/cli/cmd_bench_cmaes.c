@@ -274,29 +274,35 @@ static json_t *conv_json(const conv_case *c, const conv_result *r)
   return o;
 }
 
-int bench_cmaes_main(int argc, char **argv)
+/* Everything the command line says. */
+typedef struct cmaes_args {
+  const char *json; //!< --json FILE
+  long runs;        //!< seeds per case
+  long seed;        //!< base seed
+  int quick;        //!< n = 10 only, short noisy budget
+} cmaes_args;
+
+/* Parse the command line into *a: 0, -1 after --help, else the number of problems (each
+ * printed). */
+static int parse(int argc, char **argv, cmaes_args *a)
 {
-  const char *json_path = NULL;
-  long runs = 11, seed = 1;
-  int quick = 0;
+  *a = (cmaes_args){.runs = 11, .seed = 1};
   cli_opt opts[] = {
-      {"json", 0, CLI_STRING, &json_path, 0, -1, "FILE", "write the convergence table as JSON", 0},
-      {"runs", 0, CLI_INT, &runs, 1, MAXRUNS, "N", "seeds per case (default 11)", 0},
-      {"quick", 0, CLI_FLAG, &quick, 0, -1, NULL, "n = 10 only, 3 runs, short noisy budget", 0},
-      {"seed", 0, CLI_INT, &seed, 0, 2147483647, "S", "base seed (default 1)", 0},
+      {"json", 0, CLI_STRING, &a->json, 0, -1, "FILE", "write the convergence table as JSON", 0},
+      {"runs", 0, CLI_INT, &a->runs, 1, MAXRUNS, "N", "seeds per case (default 11)", 0},
+      {"quick", 0, CLI_FLAG, &a->quick, 0, -1, NULL, "n = 10 only, 3 runs, short noisy budget", 0},
+      {"seed", 0, CLI_INT, &a->seed, 0, 2147483647, "S", "base seed (default 1)", 0},
   };
   int nopts = (int)(sizeof opts / sizeof opts[0]);
   int bad = cli_parse(CMD, argc, argv, 1, opts, nopts, NULL, 0, NULL, "[options]");
-  if (bad < 0) return 0;
-  if (bad > 0) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
-  if (quick && !opts[1].seen) runs = 3;
-  osp_afile af = {0};
-  if (json_path && osp_afile_open(&af, json_path) != OSP_OK) { /* fail before the long runs */
-    cli_error(CMD, "%s", osp_error_message());
-    return 1;
-  }
+  if (bad == 0 && a->quick && !opts[1].seen) a->runs = 3;
+  return bad;
+}
 
+/* Part 1: evaluations to f < FTARGET beside the reference, one row per case on stdout and one
+ * object each appended to `list`; an OSP_* status. */
+static int convergence_table(const cmaes_args *a, json_t *list)
+{
   /* Reference: REF_SOURCE (0: the reference has no figure for the case). */
   const conv_case cases[] = {
       {"sphere", 10, 0, 1460, 100000},     {"ellipsoid", 10, 0, 6370, 100000},
@@ -305,24 +311,21 @@ int bench_cmaes_main(int argc, char **argv)
       {"rastrigin", 10, 1, 0, 2000000},    {"rastrigin", 20, 1, 0, 4000000},
   };
   int ncases = (int)(sizeof cases / sizeof cases[0]);
-
-  printf("ospack bench cmaes (%s; %s)\n", OSP_COMPILER, OSP_BUILD_FLAGS);
   printf("\nevaluations to f < %.0e from x0 ~ U[-5,5]^n, sigma0 = 2.5, default lambda; median over the\n"
          "successful runs of %ld seeds.  Rastrigin: IPOP (lambda doubled at each restart,\n"
          "lambda_final = median population of the last restart).\n"
          "reference: " REF_WHO ",\n"
          "  " REF_HOW ";\n"
          "  ratio = evaluations / reference (expected <= 1.10); the reference has no Rastrigin figure.\n\n",
-         FTARGET, runs);
+         FTARGET, a->runs);
   printf("%-11s %3s %7s %12s %10s %10s %7s %8s\n", "function", "n", "lambda", "evals_median",
          "successes", "reference", "ratio", "seconds");
-  json_t *list = json_array();
   int st = OSP_OK;
   for (int i = 0; i < ncases && st == OSP_OK; i++) {
     const conv_case *c = &cases[i];
-    if (quick && c->n != 10) continue;
+    if (a->quick && c->n != 10) continue;
     conv_result r;
-    st = run_case(c, (int)runs, (uint64_t)seed, &r);
+    st = run_case(c, (int)a->runs, (uint64_t)a->seed, &r);
     if (st) break;
     char ref[32], ratio[16], lam[24], succ[24];
     if (c->reference) {
@@ -341,60 +344,92 @@ int bench_cmaes_main(int argc, char **argv)
     fflush(stdout);
     json_array_append_new(list, conv_json(c, &r));
   }
+  return st;
+}
 
-  /* noisy sphere */
-  if (st == OSP_OK) {
-    const noisy_variant variants[] = {
-        {"plain CMA-ES", 0, 0, 1, 0},
-        {"UH, more evaluations (<= 100, mean), sigma kept", 1, 1.0, 100, 1},
-        {"UH, sigma *= 1 + 2/(n+10) and more evaluations", 1, 0, 100, 1},
-        {"UH, sigma *= 1 + 2/(n+10) only (1 evaluation)", 1, 0, 1, 0},
-    };
-    int nv = (int)(sizeof variants / sizeof variants[0]), n = 10;
-    long budget = quick ? 3000 : 20000;
-    double noise = 1e-3, fv[4][MAXRUNS], plain_med = 0;
-    printf("\nnoisy sphere: f = |x|^2 + N(0, %.0e^2), n = %d, budget %ld evaluations (stagnation test\n"
-           "off), x0 ~ U[-5,5]^n, sigma0 = 2.5; true f of the final mean over %ld seeds\n",
-           noise, n, budget, runs);
-    printf("  %-50s %10s %10s %10s %8s\n", "variant", "median", "min", "max", "closer");
-    for (int v = 0; v < nv && st == OSP_OK; v++) {
-      for (int r = 0; r < runs && st == OSP_OK; r++)
-        st = run_noisy(&variants[v], n, noise, budget, (uint64_t)seed + 7919ULL * (uint64_t)r, &fv[v][r]);
-      if (st) break;
-      double mn = bench_min(fv[v], (int)runs), mx = fv[v][0];
-      for (int r = 1; r < runs; r++) mx = fmax(mx, fv[v][r]);
-      double med = bench_median(fv[v], (int)runs);
-      if (v == 0) plain_med = med;
-      printf("  %-50s %10.3e %10.3e %10.3e %7.2fx\n", variants[v].label, med, mn, mx, plain_med / med);
-      fflush(stdout);
-    }
+/* Part 2: the noisy sphere, plain CMA-ES against the UH variants; an OSP_* status. */
+static int noisy_table(const cmaes_args *a)
+{
+  const noisy_variant variants[] = {
+      {"plain CMA-ES", 0, 0, 1, 0},
+      {"UH, more evaluations (<= 100, mean), sigma kept", 1, 1.0, 100, 1},
+      {"UH, sigma *= 1 + 2/(n+10) and more evaluations", 1, 0, 100, 1},
+      {"UH, sigma *= 1 + 2/(n+10) only (1 evaluation)", 1, 0, 1, 0},
+  };
+  const long runs = a->runs;
+  int nv = (int)(sizeof variants / sizeof variants[0]), n = 10;
+  long budget = a->quick ? 3000 : 20000;
+  double noise = 1e-3, fv[4][MAXRUNS], plain_med = 0;
+  printf("\nnoisy sphere: f = |x|^2 + N(0, %.0e^2), n = %d, budget %ld evaluations (stagnation test\n"
+         "off), x0 ~ U[-5,5]^n, sigma0 = 2.5; true f of the final mean over %ld seeds\n",
+         noise, n, budget, runs);
+  printf("  %-50s %10s %10s %10s %8s\n", "variant", "median", "min", "max", "closer");
+  int st = OSP_OK;
+  for (int v = 0; v < nv && st == OSP_OK; v++) {
+    for (int r = 0; r < runs && st == OSP_OK; r++)
+      st = run_noisy(&variants[v], n, noise, budget, (uint64_t)a->seed + 7919ULL * (uint64_t)r, &fv[v][r]);
+    if (st) break;
+    double mn = bench_min(fv[v], (int)runs), mx = fv[v][0];
+    for (int r = 1; r < runs; r++) mx = fmax(mx, fv[v][r]);
+    double med = bench_median(fv[v], (int)runs);
+    if (v == 0) plain_med = med;
+    printf("  %-50s %10.3e %10.3e %10.3e %7.2fx\n", variants[v].label, med, mn, mx, plain_med / med);
+    fflush(stdout);
   }
+  return st;
+}
 
-  /* cost of one update */
-  if (st == OSP_OK) {
-    const int sizes[][2] = {{17, 0}, {17, 40}, {97, 0}, {97, 40}};
-    int reps = quick ? 3 : 7, gens = quick ? 40 : 200;
-    printf("\ncost of one generation (ask + tell, objective excluded; eigendecomposition included),\n"
-           "median and minimum of %d runs of %d generations, one thread\n", reps, gens);
-    printf("  %3s %6s %14s %14s\n", "n", "lambda", "us_median", "us_min");
-    for (int i = 0; i < 4 && st == OSP_OK; i++) {
-      int n = sizes[i][0], lam = sizes[i][1] ? sizes[i][1] : 4 + (int)floor(3 * log((double)n));
-      double med = 0, mn = 0;
-      st = time_update(n, lam, gens, reps, &med, &mn);
-      if (st == OSP_OK) printf("  %3d %6d %14.1f %14.1f\n", n, lam, med, mn);
-    }
+/* Part 3: the cost of one generation at the optimizer's sizes; an OSP_* status. */
+static int update_cost_table(const cmaes_args *a)
+{
+  const int sizes[][2] = {{17, 0}, {17, 40}, {97, 0}, {97, 40}};
+  int reps = a->quick ? 3 : 7, gens = a->quick ? 40 : 200;
+  printf("\ncost of one generation (ask + tell, objective excluded; eigendecomposition included),\n"
+         "median and minimum of %d runs of %d generations, one thread\n", reps, gens);
+  printf("  %3s %6s %14s %14s\n", "n", "lambda", "us_median", "us_min");
+  int st = OSP_OK;
+  for (int i = 0; i < 4 && st == OSP_OK; i++) {
+    int n = sizes[i][0], lam = sizes[i][1] ? sizes[i][1] : 4 + (int)floor(3 * log((double)n));
+    double med = 0, mn = 0;
+    st = time_update(n, lam, gens, reps, &med, &mn);
+    if (st == OSP_OK) printf("  %3d %6d %14.1f %14.1f\n", n, lam, med, mn);
   }
+  return st;
+}
 
-  if (json_path) {
-    if (st != OSP_OK) {
-      osp_afile_abort(&af);
-    } else if (json_dumpf(list, af.fp, JSON_INDENT(2)) != 0 || fputc('\n', af.fp) == EOF) {
-      osp_afile_abort(&af);
-      st = OSP_ERROR(OSP_EIO, "cannot write '%s'", json_path);
-    } else {
-      st = osp_afile_commit(&af);
-    }
+/* --json FILE: the convergence table after every part succeeded (st), else abandoned; the
+ * status. */
+static int finish_json(osp_afile *af, const char *path, json_t *list, int st)
+{
+  if (st != OSP_OK) {
+    osp_afile_abort(af);
+  } else if (json_dumpf(list, af->fp, JSON_INDENT(2)) != 0 || fputc('\n', af->fp) == EOF) {
+    osp_afile_abort(af);
+    st = OSP_ERROR(OSP_EIO, "cannot write '%s'", path);
+  } else {
+    st = osp_afile_commit(af);
   }
+  return st;
+}
+
+int bench_cmaes_main(int argc, char **argv)
+{
+  cmaes_args a;
+  int bad = parse(argc, argv, &a);
+  if (bad < 0) return 0;
+  if (bad > 0) return 1;
+  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  osp_afile af = {0};
+  if (a.json && osp_afile_open(&af, a.json) != OSP_OK) { /* fail before the long runs */
+    cli_error(CMD, "%s", osp_error_message());
+    return 1;
+  }
+  printf("ospack bench cmaes (%s; %s)\n", OSP_COMPILER, OSP_BUILD_FLAGS);
+  json_t *list = json_array();
+  int st = convergence_table(&a, list);
+  if (st == OSP_OK) st = noisy_table(&a);
+  if (st == OSP_OK) st = update_cost_table(&a);
+  if (a.json) st = finish_json(&af, a.json, list, st);
   json_decref(list);
   if (st != OSP_OK) {
     cli_error(CMD, "%s", osp_error_message());

@@ -41,6 +41,7 @@
 #include <inttypes.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -279,6 +280,87 @@ int osp_opt_pour_objective(void *ctx, const osp_opt_config *c, const double *p, 
   return OSP_OK;
 }
 
+/* The material and pour settings of a study, one table that the checkpoint writes and reads
+ * and osp_opt_check range-checks: in the checkpoint's order, each with where it lives, its
+ * type, its range (lo > hi: checked on its own in osp_opt_check) and the checkpoint version
+ * that first wrote it (older files keep the default, or what parse_state sets for them).
+ * lo = 1, hi = 0: the range is checked on its own. */
+typedef enum { SET_DOUBLE, SET_INT, SET_LONG } setting_type;
+typedef enum { IN_PAR, IN_POUR, IN_STUDY } setting_home;
+typedef struct setting {
+  const char *key;
+  setting_home home;
+  size_t off;
+  setting_type type;
+  double lo, hi;
+  int since;
+} setting;
+#define PAR(k, t, lo, hi) {#k, IN_PAR, offsetof(osp_params, k), t, lo, hi, 1}
+#define POUR(k, t, lo, hi, v) {#k, IN_POUR, offsetof(osp_pour_config, k), t, lo, hi, v}
+#define STUDY(k, t, lo, hi, v) {#k, IN_STUDY, offsetof(osp_opt_config, k), t, lo, hi, v}
+
+static const setting settings[] = {
+    PAR(E, SET_DOUBLE, 1e3, 1e13),
+    PAR(nu, SET_DOUBLE, -0.99, 0.499),
+    PAR(rho, SET_DOUBLE, 1, 1e5),
+    PAR(e, SET_DOUBLE, 0.01, 1),
+    PAR(g, SET_DOUBLE, 0.01, 1000),
+    PAR(skin, SET_DOUBLE, 0, 10),
+    PAR(dt, SET_DOUBLE, 0, 1),
+    PAR(dt_frac, SET_DOUBLE, 5, 1e4),
+    PAR(v_impact, SET_DOUBLE, 0, 1e4),
+    PAR(sort_every, SET_INT, 0, 1e6),
+    PAR(cyl_R, SET_DOUBLE, 0, 10),
+    POUR(particles, SET_INT, 1, 0, 1),
+    POUR(box, SET_DOUBLE, 0, 10, 1),
+    POUR(box_d, SET_DOUBLE, 1, 1000, 1),
+    POUR(phi_column, SET_DOUBLE, 0.01, 0.45, 1),
+    POUR(ke_threshold, SET_DOUBLE, 0, 1, 1),
+    POUR(t_max, SET_DOUBLE, 1e-4, 1000, 1),
+    POUR(check_every, SET_INT, 1, 1e7, 1),
+    POUR(max_overlap, SET_DOUBLE, 1e-4, 1, 1),
+    POUR(stiffness, SET_DOUBLE, 1, 0, 1),
+    POUR(phi_points, SET_LONG, 1000, 1e10, 1),
+    POUR(use_ref, SET_INT, 0, 1, 1),
+    STUDY(uh_maxevals, SET_INT, 1, 0, 2),
+    POUR(insert, SET_INT, 1, 0, 3),
+    POUR(bed_d, SET_DOUBLE, 0, 1e4, 3),
+    POUR(phi_bed_guess, SET_DOUBLE, 0.05, 1, 3),
+    POUR(layer_d, SET_DOUBLE, 1, 1e5, 3),
+    POUR(land_ke, SET_DOUBLE, 1e-9, 1e3, 3),
+    POUR(stiffness_min, SET_DOUBLE, 1e-6, 1, 3),
+    POUR(overlap_impact, SET_DOUBLE, 1e-4, 0.5, 3),
+    POUR(overlap_static, SET_DOUBLE, 1e-4, 0.5, 3),
+    POUR(quench, SET_INT, 0, 1, 3),
+    POUR(quench_ke, SET_DOUBLE, 1e-12, 1e3, 3),
+    POUR(quench_force, SET_DOUBLE, 1e-8, 1, 3),
+    POUR(fire_every, SET_INT, 1, 1e6, 3),
+    POUR(fire_tc_frac, SET_DOUBLE, 2, 1e4, 3),
+    STUDY(screen, SET_INT, 0, 1, 3),
+    STUDY(screen_bed_d, SET_DOUBLE, 5.5, 1e4, 3),
+    STUDY(screen_box_d, SET_DOUBLE, 1, 1000, 3),
+    STUDY(screen_phi_points, SET_LONG, 1000, 1e10, 3),
+    POUR(dt_adapt, SET_INT, 0, 1, 4),
+};
+#undef PAR
+#undef POUR
+#undef STUDY
+#define NSETTINGS (sizeof settings / sizeof settings[0])
+
+static void *setting_at(const setting *f, osp_opt_config *c)
+{
+  char *home = f->home == IN_PAR ? (char *)&c->par : f->home == IN_POUR ? (char *)&c->pour : (char *)c;
+  return home + f->off;
+}
+
+static double setting_value(const setting *f, const osp_opt_config *c)
+{
+  const void *v = setting_at(f, (osp_opt_config *)c);
+  return f->type == SET_DOUBLE ? *(const double *)v
+         : f->type == SET_INT  ? (double)*(const int *)v
+                               : (double)*(const long *)v;
+}
+
 int osp_opt_check(const osp_opt_config *c)
 {
   char msg[1500];
@@ -318,48 +400,12 @@ int osp_opt_check(const osp_opt_config *c)
     if (!((double)(v) >= (lo) && (double)(v) <= (hi)))                                         \
       PROBLEM("%s = %g not in [%g, %g]", name, (double)(v), (double)(lo), (double)(hi));       \
   } while (0)
-  const osp_params *pa = &c->par;
-  const osp_pour_config *pc = &c->pour;
-  RANGE("E", pa->E, 1e3, 1e13);
-  RANGE("nu", pa->nu, -0.99, 0.499);
-  RANGE("rho", pa->rho, 1, 1e5);
-  RANGE("e", pa->e, 0.01, 1);
-  RANGE("g", pa->g, 0.01, 1000);
-  RANGE("skin", pa->skin, 0, 10);
-  RANGE("dt", pa->dt, 0, 1);
-  RANGE("dt_frac", pa->dt_frac, 5, 1e4);
-  RANGE("v_impact", pa->v_impact, 0, 1e4);
-  RANGE("sort_every", pa->sort_every, 0, 1e6);
-  RANGE("cyl_R", pa->cyl_R, 0, 10);
-  RANGE("box", pc->box, 0, 10);
-  RANGE("box_d", pc->box_d, 1, 1000);
-  RANGE("phi_column", pc->phi_column, 0.01, 0.45);
-  RANGE("ke_threshold", pc->ke_threshold, 0, 1);
-  RANGE("t_max", pc->t_max, 1e-4, 1000);
-  RANGE("check_every", pc->check_every, 1, 1e7);
-  RANGE("max_overlap", pc->max_overlap, 1e-4, 1);
-  RANGE("phi_points", pc->phi_points, 1000, 1e10);
-  RANGE("use_ref", pc->use_ref, 0, 1);
-  RANGE("bed_d", pc->bed_d, 0, 1e4);
-  RANGE("phi_bed_guess", pc->phi_bed_guess, 0.05, 1);
-  RANGE("layer_d", pc->layer_d, 1, 1e5);
-  RANGE("land_ke", pc->land_ke, 1e-9, 1e3);
-  RANGE("stiffness_min", pc->stiffness_min, 1e-6, 1);
-  RANGE("overlap_impact", pc->overlap_impact, 1e-4, 0.5);
-  RANGE("overlap_static", pc->overlap_static, 1e-4, 0.5);
-  RANGE("quench", pc->quench, 0, 1);
-  RANGE("quench_ke", pc->quench_ke, 1e-12, 1e3);
-  RANGE("quench_force", pc->quench_force, 1e-8, 1);
-  RANGE("fire_every", pc->fire_every, 1, 1e6);
-  RANGE("fire_tc_frac", pc->fire_tc_frac, 2, 1e4);
-  RANGE("dt_adapt", pc->dt_adapt, 0, 1);
-  RANGE("screen", c->screen, 0, 1);
-  RANGE("screen_bed_d", c->screen_bed_d, 5.5, 1e4);
-  if (pc->bed_d > 0 && pc->bed_d < 5.5)
+  for (size_t k = 0; k < NSETTINGS; k++)
+    if (settings[k].lo <= settings[k].hi)
+      RANGE(settings[k].key, setting_value(&settings[k], c), settings[k].lo, settings[k].hi);
+  if (c->pour.bed_d > 0 && c->pour.bed_d < 5.5)
     PROBLEM("bed_d = %g: a bed under 5.5 d leaves no slab to measure (3 d above the floor to 2 d "
-            "below the surface)", pc->bed_d);
-  RANGE("screen_box_d", c->screen_box_d, 1, 1000);
-  RANGE("screen_phi_points", c->screen_phi_points, 1000, 1e10);
+            "below the surface)", c->pour.bed_d);
 #undef RANGE
   if (c->has_x0 && c->spheres >= 1 && c->spheres <= OSP_OPT_MAX_SPHERES) {
     double u[OSP_OPT_MAX_PARAMS], p[OSP_OPT_MAX_PARAMS];
@@ -485,8 +531,6 @@ static int write_checkpoint(osp_opt *o)
   osp_afile af;
   OSP_TRY(osp_afile_open(&af, path));
   const osp_opt_config *c = &o->c;
-  const osp_params *pa = &c->par;
-  const osp_pour_config *pc = &c->pour;
   osp_rec_writer wr, *w = &wr;
   osp_rec_writer_init(w, af.fp);
   osp_rec_put_header(w, CK_MAGIC, CK_VERSION);
@@ -502,47 +546,11 @@ static int write_checkpoint(osp_opt *o)
   osp_rec_put_1l(w, "incumbent_every", c->incumbent_every);
   osp_rec_put_1l(w, "has_x0", c->has_x0);
   osp_rec_put_d(w, "x0", c->x0, o->n);
-  osp_rec_put_1d(w, "E", pa->E);
-  osp_rec_put_1d(w, "nu", pa->nu);
-  osp_rec_put_1d(w, "rho", pa->rho);
-  osp_rec_put_1d(w, "e", pa->e);
-  osp_rec_put_1d(w, "g", pa->g);
-  osp_rec_put_1d(w, "skin", pa->skin);
-  osp_rec_put_1d(w, "dt", pa->dt);
-  osp_rec_put_1d(w, "dt_frac", pa->dt_frac);
-  osp_rec_put_1d(w, "v_impact", pa->v_impact);
-  osp_rec_put_1l(w, "sort_every", pa->sort_every);
-  osp_rec_put_1d(w, "cyl_R", pa->cyl_R);
-  osp_rec_put_1l(w, "particles", pc->particles);
-  osp_rec_put_1d(w, "box", pc->box);
-  osp_rec_put_1d(w, "box_d", pc->box_d);
-  osp_rec_put_1d(w, "phi_column", pc->phi_column);
-  osp_rec_put_1d(w, "ke_threshold", pc->ke_threshold);
-  osp_rec_put_1d(w, "t_max", pc->t_max);
-  osp_rec_put_1l(w, "check_every", pc->check_every);
-  osp_rec_put_1d(w, "max_overlap", pc->max_overlap);
-  osp_rec_put_1d(w, "stiffness", pc->stiffness);
-  osp_rec_put_1l(w, "phi_points", pc->phi_points);
-  osp_rec_put_1l(w, "use_ref", pc->use_ref);
-  osp_rec_put_1l(w, "uh_maxevals", c->uh_maxevals);
-  osp_rec_put_1l(w, "insert", pc->insert);
-  osp_rec_put_1d(w, "bed_d", pc->bed_d);
-  osp_rec_put_1d(w, "phi_bed_guess", pc->phi_bed_guess);
-  osp_rec_put_1d(w, "layer_d", pc->layer_d);
-  osp_rec_put_1d(w, "land_ke", pc->land_ke);
-  osp_rec_put_1d(w, "stiffness_min", pc->stiffness_min);
-  osp_rec_put_1d(w, "overlap_impact", pc->overlap_impact);
-  osp_rec_put_1d(w, "overlap_static", pc->overlap_static);
-  osp_rec_put_1l(w, "quench", pc->quench);
-  osp_rec_put_1d(w, "quench_ke", pc->quench_ke);
-  osp_rec_put_1d(w, "quench_force", pc->quench_force);
-  osp_rec_put_1l(w, "fire_every", pc->fire_every);
-  osp_rec_put_1d(w, "fire_tc_frac", pc->fire_tc_frac);
-  osp_rec_put_1l(w, "screen", c->screen);
-  osp_rec_put_1d(w, "screen_bed_d", c->screen_bed_d);
-  osp_rec_put_1d(w, "screen_box_d", c->screen_box_d);
-  osp_rec_put_1l(w, "screen_phi_points", c->screen_phi_points);
-  osp_rec_put_1l(w, "dt_adapt", pc->dt_adapt);
+  for (size_t k = 0; k < NSETTINGS; k++) {
+    const setting *f = &settings[k];
+    if (f->type == SET_DOUBLE) osp_rec_put_1d(w, f->key, setting_value(f, c));
+    else osp_rec_put_1l(w, f->key, (long)setting_value(f, c));
+  }
   osp_rec_put_1d(w, "wall", o->wall_before + (osp_wtime() - o->t_open));
   osp_rec_put_1l(w, "nrow", o->nrow);
   osp_rec_put_d(w, "rows", o->rows, o->nrow * NCOL);
@@ -837,57 +845,21 @@ static int parse_state(osp_opt *o, const char *s, const char *end, const char *p
     return OSP_ERROR(OSP_EFORMAT, "'%s': impossible sphere count %d", path, c->spheres);
   o->n = osp_opt_nparams(c->spheres);
   osp_rec_get_d(r, "x0", c->x0, o->n);
-  osp_params *pa = &c->par;
-  osp_pour_config *pc = &c->pour;
-  pa->E = osp_rec_get_1d(r, "E");
-  pa->nu = osp_rec_get_1d(r, "nu");
-  pa->rho = osp_rec_get_1d(r, "rho");
-  pa->e = osp_rec_get_1d(r, "e");
-  pa->g = osp_rec_get_1d(r, "g");
-  pa->skin = osp_rec_get_1d(r, "skin");
-  pa->dt = osp_rec_get_1d(r, "dt");
-  pa->dt_frac = osp_rec_get_1d(r, "dt_frac");
-  pa->v_impact = osp_rec_get_1d(r, "v_impact");
-  pa->sort_every = (int)osp_rec_get_1l(r, "sort_every");
-  pa->cyl_R = osp_rec_get_1d(r, "cyl_R");
-  pc->particles = (int)osp_rec_get_1l(r, "particles");
-  pc->box = osp_rec_get_1d(r, "box");
-  pc->box_d = osp_rec_get_1d(r, "box_d");
-  pc->phi_column = osp_rec_get_1d(r, "phi_column");
-  pc->ke_threshold = osp_rec_get_1d(r, "ke_threshold");
-  pc->t_max = osp_rec_get_1d(r, "t_max");
-  pc->check_every = (int)osp_rec_get_1l(r, "check_every");
-  pc->max_overlap = osp_rec_get_1d(r, "max_overlap");
-  pc->stiffness = osp_rec_get_1d(r, "stiffness");
-  pc->phi_points = osp_rec_get_1l(r, "phi_points");
-  pc->use_ref = (int)osp_rec_get_1l(r, "use_ref");
-  c->uh_maxevals = version >= 2 ? (int)osp_rec_get_1l(r, "uh_maxevals") : 0;
-  if (version >= 3) {
-    pc->insert = (int)osp_rec_get_1l(r, "insert");
-    pc->bed_d = osp_rec_get_1d(r, "bed_d");
-    pc->phi_bed_guess = osp_rec_get_1d(r, "phi_bed_guess");
-    pc->layer_d = osp_rec_get_1d(r, "layer_d");
-    pc->land_ke = osp_rec_get_1d(r, "land_ke");
-    pc->stiffness_min = osp_rec_get_1d(r, "stiffness_min");
-    pc->overlap_impact = osp_rec_get_1d(r, "overlap_impact");
-    pc->overlap_static = osp_rec_get_1d(r, "overlap_static");
-    pc->quench = (int)osp_rec_get_1l(r, "quench");
-    pc->quench_ke = osp_rec_get_1d(r, "quench_ke");
-    pc->quench_force = osp_rec_get_1d(r, "quench_force");
-    pc->fire_every = (int)osp_rec_get_1l(r, "fire_every");
-    pc->fire_tc_frac = osp_rec_get_1d(r, "fire_tc_frac");
-    c->screen = (int)osp_rec_get_1l(r, "screen");
-    c->screen_bed_d = osp_rec_get_1d(r, "screen_bed_d");
-    c->screen_box_d = osp_rec_get_1d(r, "screen_box_d");
-    c->screen_phi_points = osp_rec_get_1l(r, "screen_phi_points");
-    pc->dt_adapt = version >= 4 ? (int)osp_rec_get_1l(r, "dt_adapt") : 0;
-  } else {
-    /* the pour of the build that wrote it: one column, no quench, no screening */
-    pc->insert = OSP_INSERT_COLUMN;
-    pc->quench = 0;
-    pc->dt_adapt = 0;
+  for (size_t k = 0; k < NSETTINGS; k++) {
+    const setting *f = &settings[k];
+    if (f->since > version) continue;
+    void *v = setting_at(f, c);
+    if (f->type == SET_DOUBLE) *(double *)v = osp_rec_get_1d(r, f->key);
+    else if (f->type == SET_INT) *(int *)v = (int)osp_rec_get_1l(r, f->key);
+    else *(long *)v = osp_rec_get_1l(r, f->key);
+  }
+  if (version < 2) c->uh_maxevals = 0;
+  if (version < 3) { /* the pour of the build that wrote it: one column, no quench, no screening */
+    c->pour.insert = OSP_INSERT_COLUMN;
+    c->pour.quench = 0;
     c->screen = 0;
   }
+  if (version < 4) c->pour.dt_adapt = 0;
   o->wall_before = osp_rec_get_1d(r, "wall");
   long nrow = osp_rec_get_1l(r, "nrow");
   if (r->bad) return OSP_ERROR(OSP_EFORMAT, "'%s': bad or missing record '%s'", path, r->key);

@@ -87,7 +87,7 @@ add_subdirectory(driver)
 add_subdirectory(perf)
 
 # ---- install: the public headers, libospack and libospack_cmaes, ospack.pc and a CMake package
-# (find_package(ospack) gives ospack::ospack, the kernels, and ospack::cmaes; tests/cli_install.sh
+# (find_package(ospack) gives ospack::ospack, the kernels, and ospack::cmaes; tests/cli/cli_install.sh
 # builds tests/external against an installed copy) ----
 include(CMakePackageConfigHelpers)
 install(DIRECTORY include/ospack DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")

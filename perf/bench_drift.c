@@ -443,7 +443,9 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
   osp_params_defaults(&par);
   osp_pour_config pc;
   osp_pour_defaults(&pc);
-  par.E *= pc.stiffness;
+  /* the stiffness the default pour chooses for the trimer: the rule's floor (pour.h) */
+  const double stiffness = pc.stiffness > 0 ? pc.stiffness : pc.stiffness_min;
+  par.E *= stiffness;
   par.dt_frac = c->dt_frac;
   /* the insertion and the time step of pour.c */
   const double box = pc.box_d * sh.d_volume;
@@ -471,7 +473,7 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
   fprintf(out,
           "  pour: %d trimers, box %.1f mm, E x %g, column top %.1f mm, v_design %.3f m/s, "
           "t_c %.4g us, dt = t_c / %g = %.4g us; impacts looked for every %d steps\n\n",
-          c->particles, 1e3 * box, pc.stiffness, 1e3 * ztop, v_design, 1e6 * tc, par.dt_frac,
+          c->particles, 1e3 * box, stiffness, 1e3 * ztop, v_design, 1e6 * tc, par.dt_frac,
           1e6 * dt, c->every);
   static const char *const head[2][14] = {
       {"t [s]", "impacts", "v_max", "v_99", "v_50", "v>vdes", "2|v|max", "KE/mgd", "contacts",

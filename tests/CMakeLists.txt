@@ -1,4 +1,5 @@
-# ctest: one executable per module (tests/test_*.c, cmocka) and end-to-end scripts (tests/cli_*.sh).
+# ctest: one executable per module (tests/LAYER/test_*.c, cmocka: engine, shape, pour, analysis,
+# optimizer) and end-to-end scripts (tests/cli/cli_*.sh).
 # A test whose file name contains "_long" gets LABELS long.
 
 # TIMEOUT of every test, so that a hang fails (CI included) instead of stalling: about 5x the
@@ -36,7 +37,7 @@ set(OSP_TEST_LAYERS
     test_recio ospack_cmaes
     test_optimize ospack_study
 )
-file(GLOB OSP_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.c)
+file(GLOB OSP_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/test_*.c)
 foreach(src ${OSP_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -48,6 +49,8 @@ foreach(src ${OSP_UNIT_TESTS})
   endif()
   target_link_libraries(${name} PRIVATE ${layer} PkgConfig::CMOCKA)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # the tests' own folder (data/, fuzz/corpus/), whichever layer's folder the test is in
+  target_compile_definitions(${name} PRIVATE OSP_TESTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
   # exit 77: a test that cannot check something in this build (testutil.h, osp_skip)
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" SKIP_RETURN_CODE 77)
@@ -57,7 +60,7 @@ foreach(src ${OSP_UNIT_TESTS})
   endif()
 endforeach()
 
-file(GLOB OSP_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli_*.sh)
+file(GLOB OSP_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/cli_*.sh)
 foreach(src ${OSP_CLI_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${src} $<TARGET_FILE:ospack_exe> ${CMAKE_CURRENT_SOURCE_DIR})

@@ -33,7 +33,7 @@
  * Accuracy.  The vertices lie on the surface, so the enclosed volume differs from the union's
  * by the chord error of the facets, O(h^2) per unit area over the spheres and O(h^2) per unit
  * length along the circles where spheres meet: the relative volume error is C (h / a)^2 with C
- * of order 1 (measured in tests/test_export.c).
+ * of order 1 (measured in tests/shape/test_export.c).
  *
  * Cost.  O(grid points) memory-light classification (two planes at a time; each sphere marks
  * only the points of its own disc in a plane), O(surface cells) tetrahedra, and O(spheres) per

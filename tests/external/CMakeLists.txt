@@ -1,4 +1,4 @@
-# A program outside the ospack build, against an installed copy: tests/cli_install.sh
+# A program outside the ospack build, against an installed copy: tests/cli/cli_install.sh
 # configures it with CMAKE_PREFIX_PATH set to the install prefix.
 cmake_minimum_required(VERSION 3.18)
 project(ospack_external LANGUAGES C)

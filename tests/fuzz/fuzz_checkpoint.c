@@ -12,7 +12,7 @@
  * back as a status with a message, never as a crash, a leak or undefined behaviour, and never
  * as "out of memory": a count in the file that the file cannot hold is refused before it is
  * allocated for.  An accepted checkpoint must pass osp_opt_check, the check of a new run's
- * settings.  (tests/test_optimize.c holds the settings regressions to their exact refusals.) */
+ * settings.  (tests/optimizer/test_optimize.c holds the settings regressions to their exact refusals.) */
 #include "optimize.h"
 #include "ospack/recio.h"
 

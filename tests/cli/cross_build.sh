@@ -8,7 +8,7 @@
 # difference in the last bit of any position, velocity, orientation or angular momentum grows
 # past that long before the end) and the JSON result without its timings and build fields (phi,
 # steps, the kinetic energy per particle to 17 digits, surface and slab).
-# usage: bash tests/cross_build.sh NATIVE_OSPACK X86_64_V3_OSPACK PORTABLE_OSPACK
+# usage: bash tests/cli/cross_build.sh NATIVE_OSPACK X86_64_V3_OSPACK PORTABLE_OSPACK
 # Exit 0: the same everywhere; 1: a difference or a failed pour; 77: cannot test here (this
 # machine has no AVX-512, so the native build would not run the AVX-512 code).
 set -u

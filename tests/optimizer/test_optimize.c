@@ -469,11 +469,7 @@ static void test_fuzz_settings_regressions(void **unused)
       {"regress-modulus-nan", "settings rejected: E = nan not in [1000, 1e+13]"},
       {"regress-t-max-inf", "settings rejected: t_max = inf not in [0.0001, 1000]"},
   };
-  char dir[4096];
-  snprintf(dir, sizeof dir, "%s", __FILE__);
-  char *slash = strrchr(dir, '/');
-  if (slash) *slash = '\0';
-  else snprintf(dir, sizeof dir, ".");
+  const char *dir = OSP_TESTS_DIR;
   for (unsigned k = 0; k < sizeof cases / sizeof cases[0]; k++) {
     char path[4200];
     snprintf(path, sizeof path, "%s/fuzz/corpus/fuzz_checkpoint/%s", dir, cases[k][0]);

@@ -45,6 +45,11 @@ grep -q "^cost per sphere-step grows x[0-9.]* from 1000 to 1200 particles (media
 [ "$(grep -c . "$tmp/sc.csv")" -eq 3 ] || fail "scaling CSV: expected a header and 2 rows"
 awk -F, 'NR > 1 && $4 != 4 { exit 1 }' "$tmp/sc.csv" || fail "scaling CSV: steps per sample is not 4 at every size"
 
+# approach: the default pour's protocol stepped in the bench loop; a few trimers for 10 ms
+"$OSPACK" bench approach --particles 30 --t-max 0.01 --window 0.005 --phi-points 0 > "$tmp/ap" 2> "$tmp/err" ||
+  fail "approach suite exited $?: $(cat "$tmp/err")"
+grep -q "pour: 30 trimers, box 36.0 mm, E x 0.01" "$tmp/ap" || fail "approach does not pour the default trimer bed: $(head -12 "$tmp/ap")"
+
 "$OSPACK" bench steps --particles 0 --bogus > /dev/null 2> "$tmp/err2" && fail "bad options accepted"
 [ "$(wc -l < "$tmp/err2")" -eq 2 ] || fail "expected one message per problem: $(cat "$tmp/err2")"
 grep -q -F -x "ospack bench steps: --particles 0 is out of range [1, 400000]" "$tmp/err2" &&

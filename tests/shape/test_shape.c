@@ -534,12 +534,7 @@ static char datadir[4096], tmpdir[4096];
 
 static void setup_dirs(void)
 {
-  snprintf(datadir, sizeof datadir, "%s", __FILE__);
-  char *slash = strrchr(datadir, '/');
-  if (slash)
-    snprintf(slash, sizeof datadir - (size_t)(slash - datadir), "/data/shapes");
-  else
-    snprintf(datadir, sizeof datadir, "data/shapes");
+  snprintf(datadir, sizeof datadir, "%s/data/shapes", OSP_TESTS_DIR);
   snprintf(tmpdir, sizeof tmpdir, "/tmp/test_shape_XXXXXX");
   assert_non_null(mkdtemp(tmpdir));
 }

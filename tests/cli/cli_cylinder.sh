@@ -5,7 +5,7 @@
 # against the wall (the wall acts), phi of the whole cross-section is sensible and agrees with
 # the centre-of-mass estimate, and impossible containers are refused.  (The wall force itself,
 # Hertz, radial, never attractive, and phi in very narrow containers are unit-tested in
-# tests/test_export.c.)
+# tests/shape/test_export.c.)
 # usage: cli_cylinder.sh OSPACK TESTS_DIR
 set -u
 OSPACK=$1

@@ -20,10 +20,10 @@ int cmd_gofr(int argc, char **argv);
 int cmd_sweep(int argc, char **argv);
 int cmd_export(int argc, char **argv);
 
-/** `ospack bench cmaes` (driver/cli/cmd_bench_cmaes.c). */
+/** `ospack bench cmaes` (driver/bench/cmd_bench_cmaes.c). */
 int bench_cmaes_main(int argc, char **argv);
 
-/** The time-step suites `ospack bench collide|drift|approach` (driver/cli/cmd_bench_dt.c). */
+/** The time-step suites `ospack bench collide|drift|approach` (driver/bench/cmd_bench_dt.c). */
 int bench_collide_main(int argc, char **argv);
 int bench_drift_main(int argc, char **argv);
 int bench_approach_main(int argc, char **argv);

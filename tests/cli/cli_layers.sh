@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The layers include only downwards (driver/CMakeLists.txt):
-#   include/ospack, kernels/  <-  driver/cmaes/  <-  driver/study/  <-  driver/cli/  <-  driver/main.c
-# and perf/ (the microbenchmarks) sits on the kernels beside them; only driver/cli/cmd_bench*.c
+#   include/ospack, kernels/  <-  driver/cmaes/  <-  driver/study/  <-  driver/cli/  <-  driver/bench/  <-  driver/main.c
+# and perf/ (the microbenchmarks) sits on the kernels beside them; only driver/bench/cmd_bench*.c
 # include perf/.  Every #include "..." of the tree is checked against the headers its folder
 # may use, and the header graph must have no cycle.  Usage: bash cli_layers.sh OSPACK TESTS
 set -u
@@ -28,10 +28,8 @@ check include/ospack '*.h'
 for k in kernels/*/; do check "${k%/}" '*.[ch]' $(headers kernels/*); done
 check driver/cmaes '*.[ch]' $(headers driver/cmaes)
 check driver/study '*.[ch]' $(headers driver/study)
-check driver/cli '[!c]*.[ch]' $(headers driver/cli driver/study)
-check driver/cli 'c[!m]*.[ch]' $(headers driver/cli driver/study)
-check driver/cli 'cmd_[!b]*.[ch]' $(headers driver/cli driver/study)
-check driver/cli 'cmd_bench*.c' $(headers driver/cli driver/study driver/cmaes perf)
+check driver/cli '*.[ch]' $(headers driver/cli driver/study)
+check driver/bench '*.[ch]' $(headers driver/bench driver/cli driver/study driver/cmaes perf)
 check driver main.c $(headers driver/cli)
 check perf '*.[ch]' $(headers perf)
 # the header graph (edges header -> included header, by file name): tsort reports a cycle

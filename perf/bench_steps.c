@@ -270,7 +270,10 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
   double cpf[BENCH_REPEATS_CAP], cpr[BENCH_REPEATS_CAP];
   bench_stat sf, sr;
   for (int k = 0; k < reps; k++) {
-    bench_time(k_force, &ctx, k == 0, 1, in_fast, &sf);
+    if (k == 0) k_force(&ctx); /* the warm-up, outside the counted region */
+    bench_perf_region("pair", 1);
+    bench_time(k_force, &ctx, 0, 1, in_fast, &sf);
+    bench_perf_region("pair", 0);
     bench_time(k_force_ref, &ctx, k == 0, 1, in_ref, &sr);
     tf[k] = sf.median;
     tr[k] = sr.median;
@@ -380,7 +383,9 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
   memset(sim->timer, 0, sizeof sim->timer);
   memset(sim->calls, 0, sizeof sim->calls);
   long builds0 = sim->nl->builds;
+  bench_perf_region("step", 1);
   bench_time(k_step, &ctx, 0, reps, 1, &st);
+  bench_perf_region("step", 0);
   make_row(&r, "whole step", "sphere-step", ns * steps, thr, &st, 0, 0);
   r.sphere_steps_per_second = ns * steps / st.median;
   snprintf(r.limit, sizeof r.limit, "%.3g sphere-steps/s; kernels above sum to %.0f%% of it",

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -58,6 +59,17 @@ void bench_time(bench_fn fn, void *ctx, int warmup, int repeats, int inner, benc
   out->min = bench_min(t, repeats);
   out->median = bench_median(t, repeats);
   out->cpu = bench_median(c, repeats);
+}
+
+void bench_perf_region(const char *name, int on)
+{
+  const char *fd = getenv("OSPACK_PERF_CTL_FD"), *want = getenv("OSPACK_PERF_REGION");
+  if (!fd || !want || strcmp(want, name) != 0) return;
+  const char *cmd = on ? "enable\n" : "disable\n";
+  if (write(atoi(fd), cmd, strlen(cmd)) < 0) return;
+  const char *ack = getenv("OSPACK_PERF_ACK_FD");
+  char buf[16];
+  if (ack && read(atoi(ack), buf, sizeof buf) < 0) return;
 }
 
 int bench_threads(void)

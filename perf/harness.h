@@ -41,6 +41,12 @@ typedef void (*bench_fn)(void *ctx);
 void bench_time(bench_fn fn, void *ctx, int warmup, int repeats, int inner, bench_stat *out);
 
 /** OpenMP threads a parallel region would use now (1 without OpenMP). */
+/** Counting region for `perf stat --control` (perf/counters): when OSPACK_PERF_CTL_FD names
+ *  the control descriptor and OSPACK_PERF_REGION equals `name`, write "enable" (on = 1) or
+ *  "disable" (on = 0) to it and wait for the acknowledgement on OSPACK_PERF_ACK_FD if given.
+ *  Nothing otherwise. */
+void bench_perf_region(const char *name, int on);
+
 int bench_threads(void);
 
 /** Set the OpenMP thread count for later parallel regions (t >= 1; no-op without OpenMP). */

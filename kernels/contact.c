@@ -114,20 +114,19 @@ static inline void force8(const pair_ctx *restrict c, const int *restrict ib, co
   transpose8(rj_, b);
   const __m512d zero = _mm512_setzero_pd();
   __m512d dx = _mm512_sub_pd(a[0], b[0]), dy = _mm512_sub_pd(a[1], b[1]), dz = _mm512_sub_pd(a[2], b[2]);
-  dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(c->lx),
-                                       _mm512_roundscale_pd(_mm512_mul_pd(dx, _mm512_set1_pd(c->ilx)), OSP_ROUND_NEAREST)));
-  dy = _mm512_sub_pd(dy, _mm512_mul_pd(_mm512_set1_pd(c->ly),
-                                       _mm512_roundscale_pd(_mm512_mul_pd(dy, _mm512_set1_pd(c->ily)), OSP_ROUND_NEAREST)));
+  dx = _mm512_fnmadd_pd(_mm512_set1_pd(c->lx),
+                        _mm512_roundscale_pd(_mm512_mul_pd(dx, _mm512_set1_pd(c->ilx)), OSP_ROUND_NEAREST), dx);
+  dy = _mm512_fnmadd_pd(_mm512_set1_pd(c->ly),
+                        _mm512_roundscale_pd(_mm512_mul_pd(dy, _mm512_set1_pd(c->ily)), OSP_ROUND_NEAREST), dy);
   const __m512d rc = _mm512_add_pd(a[3], b[3]);
-  const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
-                                   _mm512_mul_pd(dz, dz));
+  const __m512d d2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
   const __m512d d = _mm512_add_pd(_mm512_sqrt_pd(d2), _mm512_set1_pd(1e-300));
   const __m512d delta = _mm512_sub_pd(rc, d);
   const __m512d dp = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(delta, zero, _CMP_GT_OQ), zero, delta);
   const __m512d inv_d = _mm512_div_pd(_mm512_set1_pd(1.0), d);
-  __m512d vn = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(_mm512_sub_pd(b[4], a[4]), dx),
-                                           _mm512_mul_pd(_mm512_sub_pd(b[5], a[5]), dy)),
-                             _mm512_mul_pd(_mm512_sub_pd(b[6], a[6]), dz));
+  __m512d vn = _mm512_fmadd_pd(_mm512_sub_pd(b[6], a[6]), dz,
+                               _mm512_fmadd_pd(_mm512_sub_pd(b[5], a[5]), dy,
+                                               _mm512_mul_pd(_mm512_sub_pd(b[4], a[4]), dx)));
   vn = _mm512_mul_pd(vn, inv_d);
   const __m512d kn = c->uniform ? _mm512_set1_pd(c->kn0)
                                 : _mm512_mul_pd(_mm512_set1_pd(c->c43E),
@@ -135,8 +134,8 @@ static inline void force8(const pair_ctx *restrict c, const int *restrict ib, co
   const __m512d ms = c->uniform ? _mm512_set1_pd(c->ms0)
                                 : _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_add_pd(a[7], b[7]));
   const __m512d sd = _mm512_sqrt_pd(dp);
-  __m512d f = _mm512_add_pd(
-      _mm512_mul_pd(_mm512_mul_pd(kn, dp), sd),
+  __m512d f = _mm512_fmadd_pd(
+      _mm512_mul_pd(kn, dp), sd,
       _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(c->alpha), _mm512_sqrt_pd(_mm512_mul_pd(_mm512_mul_pd(ms, kn), sd))),
                     vn));
   f = _mm512_maskz_mul_pd(_mm512_cmp_pd_mask(f, zero, _CMP_GT_OQ), f, inv_d);
@@ -178,19 +177,19 @@ static inline void force_soa_loop(const pair_ctx *restrict c, const int *restric
   for (int q = 0; q < np; q++) {
     const int i = ib[q], j = jb[q];
     double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
-    dx -= lx * round_nearest(dx * ilx);
-    dy -= ly * round_nearest(dy * ily);
+    dx = fma(-lx, round_nearest(dx * ilx), dx);
+    dy = fma(-ly, round_nearest(dy * ily), dy);
     const double ri = r[i], rj = r[j], rc = ri + rj;
-    const double d = sqrt(dx * dx + dy * dy + dz * dz) + 1e-300; /* no 1/0 */
+    const double d = sqrt(fma(dz, dz, fma(dy, dy, dx * dx))) + 1e-300; /* no 1/0 */
     const double delta = rc - d;
     const double dp = delta > 0.0 ? delta : 0.0;
     const double inv_d = 1.0 / d;
     /* closing speed along n = (xi - xj)/d */
-    const double vn = ((vx[j] - vx[i]) * dx + (vy[j] - vy[i]) * dy + (vz[j] - vz[i]) * dz) * inv_d;
+    const double vn = fma(vz[j] - vz[i], dz, fma(vy[j] - vy[i], dy, (vx[j] - vx[i]) * dx)) * inv_d;
     const double kn = uniform ? kn0 : c43E * sqrt(ri * rj / rc);
     const double ms = uniform ? ms0 : 1.0 / (invm[i] + invm[j]);
     const double sd = sqrt(dp);
-    const double f0 = kn * dp * sd + alpha * sqrt(ms * kn * sd) * vn;
+    const double f0 = fma(kn * dp, sd, alpha * sqrt(ms * kn * sd) * vn);
     /* 0 when apart (dp = 0) or pulling; the multiply outside the condition (the same bits as
      * f0 > 0 ? f0 * inv_d : 0, which GCC will not if-convert: a multiply under a condition
      * might raise an FP flag, and the loop stayed scalar, "control flow in loop") */

@@ -276,20 +276,19 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     const __m512d A6 = _mm512_mul_pd(two, _mm512_sub_pd(p13, p02));
     const __m512d A7 = _mm512_mul_pd(two, _mm512_add_pd(p23, p01));
     const __m512d A8 = _mm512_add_pd(_mm512_sub_pd(_mm512_sub_pd(p00, p11), p22), p33);
-#define DOT3(a, b, c, u, v, w) \
-  _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(a, u), _mm512_mul_pd(b, v)), _mm512_mul_pd(c, w))
+#define DOT3(a, b, c, u, v, w) _mm512_fmadd_pd(c, w, _mm512_fmadd_pd(b, v, _mm512_mul_pd(a, u)))
     /* the velocities the damping sees, predicted to the end of the step (see the scalar loop) */
     const __m512d im = SPH8(invm);
-    const __m512d U = _mm512_add_pd(SPREAD(BODY8(VX)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FX)), im)));
-    const __m512d V = _mm512_add_pd(SPREAD(BODY8(VY)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FY)), im)));
-    const __m512d W = _mm512_add_pd(SPREAD(BODY8(VZ)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FZ)), im)));
+    const __m512d U = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FX)), im), SPREAD(BODY8(VX)));
+    const __m512d V = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FY)), im), SPREAD(BODY8(VY)));
+    const __m512d W = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FZ)), im), SPREAD(BODY8(VZ)));
     const __m512d tsx = SPREAD(BODY8(TX)), tsy = SPREAD(BODY8(TY)), tsz = SPREAD(BODY8(TZ));
     const __m512d tb1 = DOT3(A0, A3, A6, tsx, tsy, tsz);
     const __m512d tb2 = DOT3(A1, A4, A7, tsx, tsy, tsz);
     const __m512d tb3 = DOT3(A2, A5, A8, tsx, tsy, tsz);
-    const __m512d wb1 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L1)), _mm512_mul_pd(hv, tb1)), SPREAD(BODY8(iI1)));
-    const __m512d wb2 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L2)), _mm512_mul_pd(hv, tb2)), SPREAD(BODY8(iI2)));
-    const __m512d wb3 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L3)), _mm512_mul_pd(hv, tb3)), SPREAD(BODY8(iI3)));
+    const __m512d wb1 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb1, SPREAD(BODY8(L1))), SPREAD(BODY8(iI1)));
+    const __m512d wb2 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb2, SPREAD(BODY8(L2))), SPREAD(BODY8(iI2)));
+    const __m512d wb3 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb3, SPREAD(BODY8(L3))), SPREAD(BODY8(iI3)));
     const __m512d wx = DOT3(A0, A1, A2, wb1, wb2, wb3);
     const __m512d wy = DOT3(A3, A4, A5, wb1, wb2, wb3);
     const __m512d wz = DOT3(A6, A7, A8, wb1, wb2, wb3);
@@ -299,15 +298,14 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     const __m512d dz = DOT3(A6, A7, A8, ox_, oy_, oz_);
 #undef DOT3
     const __m512d xi = _mm512_add_pd(X, dx), yi = _mm512_add_pd(Y, dy), zi = _mm512_add_pd(Z, dz);
-    const __m512d ui = _mm512_sub_pd(_mm512_add_pd(U, _mm512_mul_pd(wy, dz)), _mm512_mul_pd(wz, dy));
-    const __m512d vi = _mm512_sub_pd(_mm512_add_pd(V, _mm512_mul_pd(wz, dx)), _mm512_mul_pd(wx, dz));
-    const __m512d wi = _mm512_sub_pd(_mm512_add_pd(W, _mm512_mul_pd(wx, dy)), _mm512_mul_pd(wy, dx));
+    const __m512d ui = _mm512_fnmadd_pd(wz, dy, _mm512_fmadd_pd(wy, dz, U));
+    const __m512d vi = _mm512_fnmadd_pd(wx, dz, _mm512_fmadd_pd(wz, dx, V));
+    const __m512d wi = _mm512_fnmadd_pd(wy, dx, _mm512_fmadd_pd(wx, dy, W));
     __m512d ex = _mm512_sub_pd(xi, SPH8(x0)), ey = _mm512_sub_pd(yi, SPH8(y0));
     const __m512d ez = _mm512_sub_pd(zi, SPH8(z0));
-    ex = _mm512_sub_pd(ex, _mm512_mul_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), OSP_ROUND_NEAREST)));
-    ey = _mm512_sub_pd(ey, _mm512_mul_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), OSP_ROUND_NEAREST)));
-    const __m512d e2 = _mm512_maskz_mov_pd(
-        sm, _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)), _mm512_mul_pd(ez, ez)));
+    ex = _mm512_fnmadd_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), OSP_ROUND_NEAREST), ex);
+    ey = _mm512_fnmadd_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), OSP_ROUND_NEAREST), ey);
+    const __m512d e2 = _mm512_maskz_mov_pd(sm, _mm512_fmadd_pd(ez, ez, _mm512_fmadd_pd(ey, ey, _mm512_mul_pd(ex, ex))));
     m = _mm512_max_pd(e2, m); /* e2 > m ? e2 : m, as the scalar loop */
     probe = _mm512_add_pd(probe, _mm512_mul_pd(zero, e2));
     _mm512_mask_storeu_pd(x + i, sm, xi);
@@ -365,28 +363,29 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
      * force and torque: V + h F/m, w = (Lb + h A^T T) / I (h = dt/2 in a step: the body
      * velocities here are the half step's, and a half-step velocity in the damping makes the
      * restitution err to first order in dt; h = 0: the body velocities as they are) */
-    const double tb1 = A[0] * TX[b] + A[3] * TY[b] + A[6] * TZ[b];
-    const double tb2 = A[1] * TX[b] + A[4] * TY[b] + A[7] * TZ[b];
-    const double tb3 = A[2] * TX[b] + A[5] * TY[b] + A[8] * TZ[b];
-    const double wb1 = (L1[b] + h * tb1) * iI1[b], wb2 = (L2[b] + h * tb2) * iI2[b];
-    const double wb3 = (L3[b] + h * tb3) * iI3[b];
-    const double wx = A[0] * wb1 + A[1] * wb2 + A[2] * wb3;
-    const double wy = A[3] * wb1 + A[4] * wb2 + A[5] * wb3;
-    const double wz = A[6] * wb1 + A[7] * wb2 + A[8] * wb3;
+    const double tb1 = fma(A[6], TZ[b], fma(A[3], TY[b], A[0] * TX[b]));
+    const double tb2 = fma(A[7], TZ[b], fma(A[4], TY[b], A[1] * TX[b]));
+    const double tb3 = fma(A[8], TZ[b], fma(A[5], TY[b], A[2] * TX[b]));
+    const double wb1 = fma(h, tb1, L1[b]) * iI1[b], wb2 = fma(h, tb2, L2[b]) * iI2[b];
+    const double wb3 = fma(h, tb3, L3[b]) * iI3[b];
+    const double wx = fma(A[2], wb3, fma(A[1], wb2, A[0] * wb1));
+    const double wy = fma(A[5], wb3, fma(A[4], wb2, A[3] * wb1));
+    const double wz = fma(A[8], wb3, fma(A[7], wb2, A[6] * wb1));
     const double X = PX[b], Y = PY[b], Z = PZ[b];
     const int i0 = first[b], i1 = i0 + count[b];
     for (int i = i0; i < i1; i++) {
-      const double U = VX[b] + h * (FX[b] * invm[i]), V = VY[b] + h * (FY[b] * invm[i]);
-      const double W = VZ[b] + h * (FZ[b] * invm[i]);
-      const double dx = A[0] * ox[i] + A[1] * oy[i] + A[2] * oz[i];
-      const double dy = A[3] * ox[i] + A[4] * oy[i] + A[5] * oz[i];
-      const double dz = A[6] * ox[i] + A[7] * oy[i] + A[8] * oz[i];
+      const double U = fma(h, FX[b] * invm[i], VX[b]), V = fma(h, FY[b] * invm[i], VY[b]);
+      const double W = fma(h, FZ[b] * invm[i], VZ[b]);
+      const double dx = fma(A[2], oz[i], fma(A[1], oy[i], A[0] * ox[i]));
+      const double dy = fma(A[5], oz[i], fma(A[4], oy[i], A[3] * ox[i]));
+      const double dz = fma(A[8], oz[i], fma(A[7], oy[i], A[6] * ox[i]));
       const double xi = X + dx, yi = Y + dy, zi = Z + dz;
-      const double ui = U + wy * dz - wz * dy, vi = V + wz * dx - wx * dz, wi = W + wx * dy - wy * dx;
+      const double ui = fma(-wz, dy, fma(wy, dz, U)), vi = fma(-wx, dz, fma(wz, dx, V));
+      const double wi = fma(-wy, dx, fma(wx, dy, W));
       double ex = xi - x0[i], ey = yi - y0[i], ez = zi - z0[i];
-      ex -= lx * rint(ex * ilx);
-      ey -= ly * rint(ey * ily);
-      const double e2 = ex * ex + ey * ey + ez * ez;
+      ex = fma(-lx, rint(ex * ilx), ex);
+      ey = fma(-ly, rint(ey * ily), ey);
+      const double e2 = fma(ez, ez, fma(ey, ey, ex * ex));
       m = e2 > m ? e2 : m; /* a max instruction, no branch */
       probe += 0.0 * e2;
       x[i] = xi;

@@ -128,7 +128,7 @@ static void test_sphere_update_paths(void **state)
     }
     osp_params par;
     osp_params_defaults(&par);
-    const int nb = 37;
+    const int nb = 157; /* more than two of the AVX-512 update's chunks of 64 bodies */
     const double L = 0.02;
     osp_system *s;
     assert_int_equal(osp_system_create(&s, &sh, nb, L, L, &par), OSP_OK);
@@ -184,8 +184,8 @@ static void test_sphere_update_paths(void **state)
     double *out[2][6];
     for (int p = 0; p < 2; p++)
       for (int k = 0; k < 6; k++) out[p][k] = osp_alloc((size_t)n, sizeof(double));
-    const int ranges[4][2] = {{0, nb}, {3, 20}, {5, 6}, {30, nb}};
-    for (int g = 0; g < 4; g++) {
+    const int ranges[5][2] = {{0, nb}, {3, 20}, {5, 6}, {30, nb}, {61, 130}};
+    for (int g = 0; g < 5; g++) {
       const int b0 = ranges[g][0], b1 = ranges[g][1];
       double m[2];
       for (int p = 0; p < 2; p++) {
@@ -219,7 +219,7 @@ static void test_sphere_update_paths(void **state)
       double *bo[2][9];
       for (int p = 0; p < 2; p++) {
         double *dst[9] = {s->FX, s->FY, s->FZ, s->TX, s->TY, s->TZ, s->VX, s->Lb1, s->Lb3};
-        double keep[9][64];
+        double keep[9][160]; /* nb bodies */
         for (int k = 0; k < 9; k++) memcpy(keep[k], dst[k], (size_t)nb * sizeof(double));
         osp_rigid_simd = p;
         osp_rigid_reduce_kick_range(s, 1e-3, ranges[g][0], ranges[g][1]);

@@ -41,15 +41,15 @@ void osp_quat_to_matrix(double q0, double q1, double q2, double q3, double A[9])
 static inline void kick_body(osp_system *s, int b, double h)
 {
   double im = h / s->mass[b];
-  s->VX[b] += im * s->FX[b];
-  s->VY[b] += im * s->FY[b];
-  s->VZ[b] += im * s->FZ[b];
+  s->VX[b] = fma(im, s->FX[b], s->VX[b]);
+  s->VY[b] = fma(im, s->FY[b], s->VY[b]);
+  s->VZ[b] = fma(im, s->FZ[b], s->VZ[b]);
   double A[9];
   osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
   double tx = s->TX[b], ty = s->TY[b], tz = s->TZ[b];
-  s->Lb1[b] += h * (A[0] * tx + A[3] * ty + A[6] * tz);
-  s->Lb2[b] += h * (A[1] * tx + A[4] * ty + A[7] * tz);
-  s->Lb3[b] += h * (A[2] * tx + A[5] * ty + A[8] * tz);
+  s->Lb1[b] = fma(h, fma(A[6], tz, fma(A[3], ty, A[0] * tx)), s->Lb1[b]);
+  s->Lb2[b] = fma(h, fma(A[7], tz, fma(A[4], ty, A[1] * tx)), s->Lb2[b]);
+  s->Lb3[b] = fma(h, fma(A[8], tz, fma(A[5], ty, A[2] * tx)), s->Lb3[b]);
 }
 
 static void kick_range(osp_system *s, double h, int b0, int b1)
@@ -65,12 +65,14 @@ static void kick_range(osp_system *s, double h, int b0, int b1)
 static inline void sincos_poly(double x, double *c, double *s)
 {
   double x2 = x * x;
-  /* Horner form with the reciprocals as constants: no division in the hot path */
-  *s = x * (1.0 - x2 * (1.0 / 6.0) *
-                      (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0) * (1.0 - x2 * (1.0 / 72.0)))));
-  *c = 1.0 - x2 * 0.5 *
-                 (1.0 - x2 * (1.0 / 12.0) *
-                            (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0) * (1.0 - x2 * (1.0 / 90.0)))));
+  /* Horner form with the reciprocals as constants (no division in the hot path), each level
+   * one fused multiply-add: the products x2 / k are off the dependency chain */
+  *s = x * fma(-x2 * (1.0 / 6.0),
+               fma(-x2 * (1.0 / 20.0), fma(-x2 * (1.0 / 42.0), fma(-x2, 1.0 / 72.0, 1.0), 1.0), 1.0), 1.0);
+  *c = fma(-x2 * 0.5,
+           fma(-x2 * (1.0 / 12.0),
+               fma(-x2 * (1.0 / 30.0), fma(-x2 * (1.0 / 56.0), fma(-x2, 1.0 / 90.0, 1.0), 1.0), 1.0), 1.0),
+           1.0);
 }
 
 /* Free rotation about body axis k (0, 1, 2, a compile-time constant at every call) by the
@@ -90,18 +92,18 @@ static inline void rotate_axis(int k, double t, double invI, double *q0, double 
   double a = *q0, b = *q1, cq = *q2, d = *q3;
   /* q (c, sn e_k) */
   if (k == 0) {
-    *q0 = a * c - b * sn; *q1 = b * c + a * sn; *q2 = cq * c + d * sn; *q3 = d * c - cq * sn;
+    *q0 = fma(-b, sn, a * c); *q1 = fma(a, sn, b * c); *q2 = fma(d, sn, cq * c); *q3 = fma(-cq, sn, d * c);
   } else if (k == 1) {
-    *q0 = a * c - cq * sn; *q1 = b * c - d * sn; *q2 = cq * c + a * sn; *q3 = d * c + b * sn;
+    *q0 = fma(-cq, sn, a * c); *q1 = fma(-d, sn, b * c); *q2 = fma(a, sn, cq * c); *q3 = fma(b, sn, d * c);
   } else {
-    *q0 = a * c - d * sn; *q1 = b * c + cq * sn; *q2 = cq * c - b * sn; *q3 = d * c + a * sn;
+    *q0 = fma(-d, sn, a * c); *q1 = fma(cq, sn, b * c); *q2 = fma(-b, sn, cq * c); *q3 = fma(a, sn, d * c);
   }
-  double cp = c * c - sn * sn, sp = 2.0 * sn * c; /* double angle */
+  double cp = fma(-sn, sn, c * c), sp = 2.0 * sn * c; /* double angle */
   /* Lb <- R_k(-phi) Lb on the two other components (i, j) = (k+1, k+2) mod 3 */
   double *Li = k == 0 ? L1 : (k == 1 ? L2 : L0), *Lj = k == 0 ? L2 : (k == 1 ? L0 : L1);
   double li = *Li, lj = *Lj;
-  *Li = cp * li + sp * lj;
-  *Lj = -sp * li + cp * lj;
+  *Li = fma(sp, lj, cp * li);
+  *Lj = fma(cp, lj, -sp * li);
 }
 
 /* The symmetric splitting R1(dt/2) R2(dt/2) R3(dt) R2(dt/2) R1(dt/2) of one body, in place. */

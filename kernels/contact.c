@@ -24,8 +24,13 @@
  * packed here when the loop is called on its own), and eight pairs at a time load 16 rows and
  * transpose them in registers (24 shuffles per 8 x 8 block) instead of gathering 128 doubles
  * (the gathers were ~3/4 of the loop's time), prefetching the rows 32 candidates ahead.  Both
- * forms do the same operations in the same order (no FMA contraction in this build), so they
- * agree bit for bit (tests/test_contact.c).
+ * forms do the same operations in the same order, so they agree bit for bit
+ * (tests/test_contact.c): the build forbids the compiler's own contraction
+ * (-ffp-contract=off), and the fused multiply-adds are written out, _mm512_fmadd_pd in the
+ * AVX-512 body and fma() at the same places in the portable loop (one rounding each, so the
+ * same bits on every build; where the target has no FMA instruction, fma() is a correctly
+ * rounded library call, slow but the same value).  The squares and sqrt/division stay IEEE
+ * (rsqrt14 + Newton steps was slower and less exact: perf/results/step-ceiling.md).
  *
  * Threads: thread t owns the spheres [s_t, s_t+1), chosen so that each has about the same
  * work (spheres and listed pairs weighted by their share of a step) and begins at a body
@@ -101,7 +106,8 @@ int osp_contact_team_size(int n)
 
 #ifdef __AVX512F__
 /* Pass B on 8 pairs from the packed rows: the same operations, in the same order, as the
- * `omp simd` loop (no FMA contraction), so the two paths agree bit for bit. */
+ * `omp simd` loop (the same fused multiply-adds, fma() there), so the two paths agree bit for
+ * bit.  ~48 flops of which 6 fused, 16 rows of 64 B loaded per 8 pairs. */
 static inline void force8(const pair_ctx *restrict c, const int *restrict ib, const int *restrict jb,
                           double *restrict fbx, double *restrict fby, double *restrict fbz)
 {

@@ -216,12 +216,16 @@ int osp_rigid_simd = 1;
 #endif
 
 #ifdef __AVX512F__
-/* The sphere update on 8 consecutive spheres at a time.  The bodies of 8 consecutive spheres
- * are at most 8 consecutive bodies (each owns at least one sphere), so each body field is one
- * load of 8 bodies and one permute by (body[i] - body of the first sphere) instead of a
- * gather; the outputs go to the arrays as they are and, transposed in registers, to the rows.
- * Each lane does the scalar loop's operations in its order (no FMA), so the two agree bit for
- * bit; the last block is masked. */
+/* The sphere update on 8 consecutive spheres at a time, after the rotation matrix and angular
+ * velocity of each chunk of OSP_UPDATE_CHUNK bodies (8 bodies a vector, as the scalar loop's
+ * per-body part).  The bodies of 8 consecutive spheres are at most 8 consecutive bodies (each
+ * owns at least one sphere), so each body field is one load of 8 bodies and one permute by
+ * (body[i] - body of the first sphere) instead of a gather; the outputs go to the arrays as
+ * they are and, transposed in registers, to the rows.  Each lane does the scalar loop's
+ * operations in its order, its fma() as _mm512_fmadd_pd, so the two agree bit for bit; the
+ * last block of a chunk is masked.  Per sphere (trimers): 68 B read (8 sphere arrays and the
+ * body index), 112 B written (x y z vx vy vz and the 64-byte row; as much again read for
+ * ownership), 176 B per body read (22 body arrays), 59 B a sphere. */
 static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restrict rows, double h)
 {
   if (b0 >= b1) return 0.0;

@@ -297,14 +297,18 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
       { /* 30 streams are more than the hardware prefetcher follows from memory (1.10x at
          * 100,000 trimers): each array's line OSP_UPDATE_PREFETCH spheres ahead */
         const int ip = i + OSP_UPDATE_PREFETCH < iend ? i + OSP_UPDATE_PREFETCH : iend - 1;
-        const double *pa[] = {ox, oy, oz, x0, y0, z0, r, invm, x, y, z, vx, vy, vz};
-        for (int a = 0; a < 14; a++) _mm_prefetch((const char *)(pa[a] + ip), _MM_HINT_T0);
+        /* written out: from arrays of pointers GCC copied the pointers through the stack at
+         * every block (~8 % of the update's samples) */
+#define PF(a, k) _mm_prefetch((const char *)((a) + (k)), _MM_HINT_T0)
+        PF(ox, ip), PF(oy, ip), PF(oz, ip), PF(x0, ip), PF(y0, ip), PF(z0, ip), PF(r, ip);
+        PF(invm, ip), PF(x, ip), PF(y, ip), PF(z, ip), PF(vx, ip), PF(vy, ip), PF(vz, ip);
         if (((i - i0) & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
           const int bp = body[ip];
-          const double *pb[] = {q0, q1, q2, q3, L1, L2, L3, iI1, iI2, iI3, PX, PY, PZ, VX, VY, VZ,
-                                FX, FY, FZ, TX, TY, TZ};
-          for (int a = 0; a < 22; a++) _mm_prefetch((const char *)(pb[a] + bp), _MM_HINT_T0);
+          PF(q0, bp), PF(q1, bp), PF(q2, bp), PF(q3, bp), PF(L1, bp), PF(L2, bp), PF(L3, bp);
+          PF(iI1, bp), PF(iI2, bp), PF(iI3, bp), PF(PX, bp), PF(PY, bp), PF(PZ, bp), PF(VX, bp);
+          PF(VY, bp), PF(VZ, bp), PF(FX, bp), PF(FY, bp), PF(FZ, bp), PF(TX, bp), PF(TY, bp), PF(TZ, bp);
         }
+#undef PF
       }
       const int bb = body[i], nb = c1 - bb < 8 ? c1 - bb : 8;
       const __mmask8 bm = (__mmask8)((1u << nb) - 1u);

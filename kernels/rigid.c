@@ -209,23 +209,20 @@ int osp_rigid_simd = 1;
 #ifndef OSP_UPDATE_PREFETCH
 #define OSP_UPDATE_PREFETCH 64
 #endif
-/* bodies whose rotation matrices and angular velocities the AVX-512 sphere update computes at
- * a time (a multiple of 8; 12 x (chunk + 8) doubles on the stack, in L1) */
-#ifndef OSP_UPDATE_CHUNK
-#define OSP_UPDATE_CHUNK 64
-#endif
 
 #ifdef __AVX512F__
-/* The sphere update on 8 consecutive spheres at a time, after the rotation matrix and angular
- * velocity of each chunk of OSP_UPDATE_CHUNK bodies (8 bodies a vector, as the scalar loop's
- * per-body part).  The bodies of 8 consecutive spheres are at most 8 consecutive bodies (each
- * owns at least one sphere), so each body field is one load of 8 bodies and one permute by
- * (body[i] - body of the first sphere) instead of a gather; the outputs go to the arrays as
- * they are and, transposed in registers, to the rows.  Each lane does the scalar loop's
- * operations in its order, its fma() as _mm512_fmadd_pd, so the two agree bit for bit; the
- * last block of a chunk is masked.  Per sphere (trimers): 68 B read (8 sphere arrays and the
- * body index), 112 B written (x y z vx vy vz and the 64-byte row; as much again read for
- * ownership), 176 B per body read (22 body arrays), 59 B a sphere. */
+/* The sphere update on 8 consecutive spheres at a time.  The bodies of 8 consecutive spheres
+ * are at most 8 consecutive bodies (each owns at least one sphere), so each body field is one
+ * load of 8 bodies and one permute by (body[i] - body of the first sphere) instead of a
+ * gather; the outputs go to the arrays as they are and, transposed in registers, to the rows.
+ * Each lane does the scalar loop's operations in its order, its fma() as _mm512_fmadd_pd, so
+ * the two agree bit for bit; the last block is masked.  Each lane also rebuilds its body's
+ * rotation matrix and angular velocity: computing them once per body (a chunk of 64 bodies,
+ * one per lane, into an L1 buffer the spheres then permute from) ran 0.89-0.91x as fast, the
+ * arithmetic hiding under the loads (perf/results/step-ceiling.md).  Per sphere (trimers):
+ * 68 B read (8 sphere arrays and the body index), 112 B written (x y z vx vy vz and the
+ * 64-byte row; as much again read for ownership), 176 B per body read (22 body arrays), 59 B a
+ * sphere: 351 B with the reads for ownership. */
 static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restrict rows, double h)
 {
   if (b0 >= b1) return 0.0;
@@ -248,123 +245,101 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
   const __m512d ily = _mm512_set1_pd(s->periodic ? 1.0 / s->ly : 0.0);
   const __m512d two = _mm512_set1_pd(2.0), zero = _mm512_setzero_pd();
   __m512d m = zero, probe = zero;
-  /* the rotation matrix A and the angular velocity w of a chunk of bodies, one body per lane,
-   * then the chunk's spheres read them (12 loads from L1 and permutes per 8 spheres instead
-   * of the quaternion's matrix, the torque kick and w per sphere: ~95 operations a block) */
-  _Alignas(64) double cb[12][OSP_UPDATE_CHUNK + 8];
-  for (int c0 = b0; c0 < b1; c0 += OSP_UPDATE_CHUNK) {
-    const int c1 = c0 + OSP_UPDATE_CHUNK < b1 ? c0 + OSP_UPDATE_CHUNK : b1;
-    for (int b = c0; b < c1; b += 8) {
-      const int nb = c1 - b < 8 ? c1 - b : 8;
-      const __mmask8 bm = (__mmask8)((1u << nb) - 1u);
-#define LD8(a) _mm512_maskz_loadu_pd(bm, (a) + b)
-      const __m512d a0 = LD8(q0), a1 = LD8(q1), a2 = LD8(q2), a3 = LD8(q3);
-      /* osp_quat_to_matrix */
-      const __m512d p00 = _mm512_mul_pd(a0, a0), p11 = _mm512_mul_pd(a1, a1);
-      const __m512d p22 = _mm512_mul_pd(a2, a2), p33 = _mm512_mul_pd(a3, a3);
-      const __m512d p12 = _mm512_mul_pd(a1, a2), p03 = _mm512_mul_pd(a0, a3), p13 = _mm512_mul_pd(a1, a3);
-      const __m512d p02 = _mm512_mul_pd(a0, a2), p23 = _mm512_mul_pd(a2, a3), p01 = _mm512_mul_pd(a0, a1);
-      __m512d A[9];
-      A[0] = _mm512_sub_pd(_mm512_sub_pd(_mm512_add_pd(p00, p11), p22), p33);
-      A[1] = _mm512_mul_pd(two, _mm512_sub_pd(p12, p03));
-      A[2] = _mm512_mul_pd(two, _mm512_add_pd(p13, p02));
-      A[3] = _mm512_mul_pd(two, _mm512_add_pd(p12, p03));
-      A[4] = _mm512_sub_pd(_mm512_add_pd(_mm512_sub_pd(p00, p11), p22), p33);
-      A[5] = _mm512_mul_pd(two, _mm512_sub_pd(p23, p01));
-      A[6] = _mm512_mul_pd(two, _mm512_sub_pd(p13, p02));
-      A[7] = _mm512_mul_pd(two, _mm512_add_pd(p23, p01));
-      A[8] = _mm512_add_pd(_mm512_sub_pd(_mm512_sub_pd(p00, p11), p22), p33);
-#define DOT3(a, b, c, u, v, w) _mm512_fmadd_pd(c, w, _mm512_fmadd_pd(b, v, _mm512_mul_pd(a, u)))
-      /* the angular velocity the damping sees, predicted to the end of the step (see the
-       * scalar loop) */
-      const __m512d tsx = LD8(TX), tsy = LD8(TY), tsz = LD8(TZ);
-      const __m512d tb1 = DOT3(A[0], A[3], A[6], tsx, tsy, tsz);
-      const __m512d tb2 = DOT3(A[1], A[4], A[7], tsx, tsy, tsz);
-      const __m512d tb3 = DOT3(A[2], A[5], A[8], tsx, tsy, tsz);
-      const __m512d wb1 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb1, LD8(L1)), LD8(iI1));
-      const __m512d wb2 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb2, LD8(L2)), LD8(iI2));
-      const __m512d wb3 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb3, LD8(L3)), LD8(iI3));
-      for (int k = 0; k < 9; k++) _mm512_store_pd(cb[k] + (b - c0), A[k]);
-      _mm512_store_pd(cb[9] + (b - c0), DOT3(A[0], A[1], A[2], wb1, wb2, wb3));
-      _mm512_store_pd(cb[10] + (b - c0), DOT3(A[3], A[4], A[5], wb1, wb2, wb3));
-      _mm512_store_pd(cb[11] + (b - c0), DOT3(A[6], A[7], A[8], wb1, wb2, wb3));
-#undef LD8
-    }
-    const int i0 = s->first[c0], iend = s->first[c1 - 1] + s->count[c1 - 1];
-    for (int i = i0; i < iend; i += 8) {
-      const int n = iend - i < 8 ? iend - i : 8;
-      const __mmask8 sm = (__mmask8)((1u << n) - 1u);
-      { /* 30 streams are more than the hardware prefetcher follows from memory (1.10x at
-         * 100,000 trimers): each array's line OSP_UPDATE_PREFETCH spheres ahead */
-        const int ip = i + OSP_UPDATE_PREFETCH < iend ? i + OSP_UPDATE_PREFETCH : iend - 1;
-        /* written out: from arrays of pointers GCC copied the pointers through the stack at
-         * every block (~8 % of the update's samples) */
+  const int i0 = s->first[b0], iend = s->first[b1 - 1] + s->count[b1 - 1];
+  for (int i = i0; i < iend; i += 8) {
+    const int n = iend - i < 8 ? iend - i : 8;
+    const __mmask8 sm = (__mmask8)((1u << n) - 1u);
+    { /* 30 streams are more than the hardware prefetcher follows from memory (1.10x at
+       * 100,000 trimers): each array's line OSP_UPDATE_PREFETCH spheres ahead */
+      const int ip = i + OSP_UPDATE_PREFETCH < iend ? i + OSP_UPDATE_PREFETCH : iend - 1;
+      /* written out: from arrays of pointers GCC copied the pointers through the stack at
+       * every block (~8 % of the update's samples) */
 #define PF(a, k) _mm_prefetch((const char *)((a) + (k)), _MM_HINT_T0)
-        PF(ox, ip), PF(oy, ip), PF(oz, ip), PF(x0, ip), PF(y0, ip), PF(z0, ip), PF(r, ip);
-        PF(invm, ip), PF(x, ip), PF(y, ip), PF(z, ip), PF(vx, ip), PF(vy, ip), PF(vz, ip);
-        if (((i - i0) & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
-          const int bp = body[ip];
-          PF(q0, bp), PF(q1, bp), PF(q2, bp), PF(q3, bp), PF(L1, bp), PF(L2, bp), PF(L3, bp);
-          PF(iI1, bp), PF(iI2, bp), PF(iI3, bp), PF(PX, bp), PF(PY, bp), PF(PZ, bp), PF(VX, bp);
-          PF(VY, bp), PF(VZ, bp), PF(FX, bp), PF(FY, bp), PF(FZ, bp), PF(TX, bp), PF(TY, bp), PF(TZ, bp);
-        }
-#undef PF
+      PF(ox, ip), PF(oy, ip), PF(oz, ip), PF(x0, ip), PF(y0, ip), PF(z0, ip), PF(r, ip);
+      PF(invm, ip), PF(x, ip), PF(y, ip), PF(z, ip), PF(vx, ip), PF(vy, ip), PF(vz, ip);
+      if (((i - i0) & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
+        const int bp = body[ip];
+        PF(q0, bp), PF(q1, bp), PF(q2, bp), PF(q3, bp), PF(L1, bp), PF(L2, bp), PF(L3, bp);
+        PF(iI1, bp), PF(iI2, bp), PF(iI3, bp), PF(PX, bp), PF(PY, bp), PF(PZ, bp), PF(VX, bp);
+        PF(VY, bp), PF(VZ, bp), PF(FX, bp), PF(FY, bp), PF(FZ, bp), PF(TX, bp), PF(TY, bp), PF(TZ, bp);
       }
-      const int bb = body[i], nb = c1 - bb < 8 ? c1 - bb : 8;
-      const __mmask8 bm = (__mmask8)((1u << nb) - 1u);
-      const __m512i bi = _mm512_maskz_loadu_epi32((__mmask16)sm, body + i);
-      const __m512i idx = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(_mm512_sub_epi32(bi, _mm512_set1_epi32(bb))));
+#undef PF
+    }
+    const int bb = body[i], nb = b1 - bb < 8 ? b1 - bb : 8;
+    const __mmask8 bm = (__mmask8)((1u << nb) - 1u);
+    const __m512i bi = _mm512_maskz_loadu_epi32((__mmask16)sm, body + i);
+    const __m512i idx = _mm512_cvtepi32_epi64(_mm512_castsi512_si256(_mm512_sub_epi32(bi, _mm512_set1_epi32(bb))));
 #define BODY8(a) _mm512_maskz_loadu_pd(bm, (a) + bb)
 #define SPREAD(v) _mm512_permutexvar_pd(idx, (v))
 #define SPH8(a) _mm512_maskz_loadu_pd(sm, (a) + i)
-#define CHUNK8(k) SPREAD(_mm512_maskz_loadu_pd(bm, cb[k] + (bb - c0)))
-      const __m512d A0 = CHUNK8(0), A1 = CHUNK8(1), A2 = CHUNK8(2), A3 = CHUNK8(3), A4 = CHUNK8(4);
-      const __m512d A5 = CHUNK8(5), A6 = CHUNK8(6), A7 = CHUNK8(7), A8 = CHUNK8(8);
-      const __m512d wx = CHUNK8(9), wy = CHUNK8(10), wz = CHUNK8(11);
-      const __m512d X = SPREAD(BODY8(PX)), Y = SPREAD(BODY8(PY)), Z = SPREAD(BODY8(PZ));
-      /* the velocities the damping sees, predicted to the end of the step (see the scalar loop) */
-      const __m512d im = SPH8(invm);
-      const __m512d U = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FX)), im), SPREAD(BODY8(VX)));
-      const __m512d V = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FY)), im), SPREAD(BODY8(VY)));
-      const __m512d W = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FZ)), im), SPREAD(BODY8(VZ)));
-      const __m512d ox_ = SPH8(ox), oy_ = SPH8(oy), oz_ = SPH8(oz);
-      const __m512d dx = DOT3(A0, A1, A2, ox_, oy_, oz_);
-      const __m512d dy = DOT3(A3, A4, A5, ox_, oy_, oz_);
-      const __m512d dz = DOT3(A6, A7, A8, ox_, oy_, oz_);
+    const __m512d a0 = SPREAD(BODY8(q0)), a1 = SPREAD(BODY8(q1)), a2 = SPREAD(BODY8(q2)), a3 = SPREAD(BODY8(q3));
+    const __m512d X = SPREAD(BODY8(PX)), Y = SPREAD(BODY8(PY)), Z = SPREAD(BODY8(PZ));
+    /* osp_quat_to_matrix */
+    const __m512d p00 = _mm512_mul_pd(a0, a0), p11 = _mm512_mul_pd(a1, a1);
+    const __m512d p22 = _mm512_mul_pd(a2, a2), p33 = _mm512_mul_pd(a3, a3);
+    const __m512d p12 = _mm512_mul_pd(a1, a2), p03 = _mm512_mul_pd(a0, a3), p13 = _mm512_mul_pd(a1, a3);
+    const __m512d p02 = _mm512_mul_pd(a0, a2), p23 = _mm512_mul_pd(a2, a3), p01 = _mm512_mul_pd(a0, a1);
+    const __m512d A0 = _mm512_sub_pd(_mm512_sub_pd(_mm512_add_pd(p00, p11), p22), p33);
+    const __m512d A1 = _mm512_mul_pd(two, _mm512_sub_pd(p12, p03));
+    const __m512d A2 = _mm512_mul_pd(two, _mm512_add_pd(p13, p02));
+    const __m512d A3 = _mm512_mul_pd(two, _mm512_add_pd(p12, p03));
+    const __m512d A4 = _mm512_sub_pd(_mm512_add_pd(_mm512_sub_pd(p00, p11), p22), p33);
+    const __m512d A5 = _mm512_mul_pd(two, _mm512_sub_pd(p23, p01));
+    const __m512d A6 = _mm512_mul_pd(two, _mm512_sub_pd(p13, p02));
+    const __m512d A7 = _mm512_mul_pd(two, _mm512_add_pd(p23, p01));
+    const __m512d A8 = _mm512_add_pd(_mm512_sub_pd(_mm512_sub_pd(p00, p11), p22), p33);
+#define DOT3(a, b, c, u, v, w) _mm512_fmadd_pd(c, w, _mm512_fmadd_pd(b, v, _mm512_mul_pd(a, u)))
+    /* the velocities the damping sees, predicted to the end of the step (see the scalar loop) */
+    const __m512d im = SPH8(invm);
+    const __m512d U = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FX)), im), SPREAD(BODY8(VX)));
+    const __m512d V = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FY)), im), SPREAD(BODY8(VY)));
+    const __m512d W = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FZ)), im), SPREAD(BODY8(VZ)));
+    const __m512d tsx = SPREAD(BODY8(TX)), tsy = SPREAD(BODY8(TY)), tsz = SPREAD(BODY8(TZ));
+    const __m512d tb1 = DOT3(A0, A3, A6, tsx, tsy, tsz);
+    const __m512d tb2 = DOT3(A1, A4, A7, tsx, tsy, tsz);
+    const __m512d tb3 = DOT3(A2, A5, A8, tsx, tsy, tsz);
+    const __m512d wb1 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb1, SPREAD(BODY8(L1))), SPREAD(BODY8(iI1)));
+    const __m512d wb2 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb2, SPREAD(BODY8(L2))), SPREAD(BODY8(iI2)));
+    const __m512d wb3 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb3, SPREAD(BODY8(L3))), SPREAD(BODY8(iI3)));
+    const __m512d wx = DOT3(A0, A1, A2, wb1, wb2, wb3);
+    const __m512d wy = DOT3(A3, A4, A5, wb1, wb2, wb3);
+    const __m512d wz = DOT3(A6, A7, A8, wb1, wb2, wb3);
+    const __m512d ox_ = SPH8(ox), oy_ = SPH8(oy), oz_ = SPH8(oz);
+    const __m512d dx = DOT3(A0, A1, A2, ox_, oy_, oz_);
+    const __m512d dy = DOT3(A3, A4, A5, ox_, oy_, oz_);
+    const __m512d dz = DOT3(A6, A7, A8, ox_, oy_, oz_);
 #undef DOT3
-      const __m512d xi = _mm512_add_pd(X, dx), yi = _mm512_add_pd(Y, dy), zi = _mm512_add_pd(Z, dz);
-      const __m512d ui = _mm512_fnmadd_pd(wz, dy, _mm512_fmadd_pd(wy, dz, U));
-      const __m512d vi = _mm512_fnmadd_pd(wx, dz, _mm512_fmadd_pd(wz, dx, V));
-      const __m512d wi = _mm512_fnmadd_pd(wy, dx, _mm512_fmadd_pd(wx, dy, W));
-      __m512d ex = _mm512_sub_pd(xi, SPH8(x0)), ey = _mm512_sub_pd(yi, SPH8(y0));
-      const __m512d ez = _mm512_sub_pd(zi, SPH8(z0));
-      ex = _mm512_fnmadd_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), OSP_ROUND_NEAREST), ex);
-      ey = _mm512_fnmadd_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), OSP_ROUND_NEAREST), ey);
-      const __m512d e2 = _mm512_maskz_mov_pd(sm, _mm512_fmadd_pd(ez, ez, _mm512_fmadd_pd(ey, ey, _mm512_mul_pd(ex, ex))));
-      m = _mm512_max_pd(e2, m); /* e2 > m ? e2 : m, as the scalar loop */
-      probe = _mm512_add_pd(probe, _mm512_mul_pd(zero, e2));
-      _mm512_mask_storeu_pd(x + i, sm, xi);
-      _mm512_mask_storeu_pd(y + i, sm, yi);
-      _mm512_mask_storeu_pd(z + i, sm, zi);
-      _mm512_mask_storeu_pd(vx + i, sm, ui);
-      _mm512_mask_storeu_pd(vy + i, sm, vi);
-      _mm512_mask_storeu_pd(vz + i, sm, wi);
-      if (rows) {
-        const __m512d c[8] = {xi, yi, zi, SPH8(r), ui, vi, wi, im};
-        __m512d rw[8];
-        transpose8(c, rw);
-        /* the full block with a constant count: GCC made the variable-count loop a call to
-         * memcpy (the rows are contiguous), through the stack and a vzeroupper */
-        if (n == 8)
-          for (int k = 0; k < 8; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
-        else
-          for (int k = 0; k < n; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
-      }
-#undef CHUNK8
+    const __m512d xi = _mm512_add_pd(X, dx), yi = _mm512_add_pd(Y, dy), zi = _mm512_add_pd(Z, dz);
+    const __m512d ui = _mm512_fnmadd_pd(wz, dy, _mm512_fmadd_pd(wy, dz, U));
+    const __m512d vi = _mm512_fnmadd_pd(wx, dz, _mm512_fmadd_pd(wz, dx, V));
+    const __m512d wi = _mm512_fnmadd_pd(wy, dx, _mm512_fmadd_pd(wx, dy, W));
+    __m512d ex = _mm512_sub_pd(xi, SPH8(x0)), ey = _mm512_sub_pd(yi, SPH8(y0));
+    const __m512d ez = _mm512_sub_pd(zi, SPH8(z0));
+    ex = _mm512_fnmadd_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), OSP_ROUND_NEAREST), ex);
+    ey = _mm512_fnmadd_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), OSP_ROUND_NEAREST), ey);
+    const __m512d e2 = _mm512_maskz_mov_pd(sm, _mm512_fmadd_pd(ez, ez, _mm512_fmadd_pd(ey, ey, _mm512_mul_pd(ex, ex))));
+    m = _mm512_max_pd(e2, m); /* e2 > m ? e2 : m, as the scalar loop */
+    probe = _mm512_add_pd(probe, _mm512_mul_pd(zero, e2));
+    _mm512_mask_storeu_pd(x + i, sm, xi);
+    _mm512_mask_storeu_pd(y + i, sm, yi);
+    _mm512_mask_storeu_pd(z + i, sm, zi);
+    _mm512_mask_storeu_pd(vx + i, sm, ui);
+    _mm512_mask_storeu_pd(vy + i, sm, vi);
+    _mm512_mask_storeu_pd(vz + i, sm, wi);
+    if (rows) {
+      const __m512d c[8] = {xi, yi, zi, SPH8(r), ui, vi, wi, im};
+      __m512d rw[8];
+      transpose8(c, rw);
+      /* the full block with a constant count: GCC made the variable-count loop a call to
+       * memcpy (the rows are contiguous), through the stack and a vzeroupper */
+      if (n == 8)
+        for (int k = 0; k < 8; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
+      else
+        for (int k = 0; k < n; k++) _mm512_store_pd(rows + 8 * (size_t)(i + k), rw[k]);
+    }
 #undef BODY8
 #undef SPREAD
 #undef SPH8
-    }
   }
   return _mm512_reduce_max_pd(m) + _mm512_reduce_add_pd(probe);
 }

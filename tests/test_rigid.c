@@ -128,7 +128,7 @@ static void test_sphere_update_paths(void **state)
     }
     osp_params par;
     osp_params_defaults(&par);
-    const int nb = 157; /* more than two of the AVX-512 update's chunks of 64 bodies */
+    const int nb = 157; /* blocks of 8 spheres across many bodies, prefetches clamped at the end */
     const double L = 0.02;
     osp_system *s;
     assert_int_equal(osp_system_create(&s, &sh, nb, L, L, &par), OSP_OK);

@@ -422,6 +422,27 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
   return m + probe;
 }
 
+/* bodies a fused pass kicks, drifts, rotates and then updates the spheres of at a time: their
+ * ~30 arrays (~120 KB at 512 bodies) are still in L2 when the sphere update reads them back
+ * (1.075x on the whole step at 100,000 trimers, 1.007x at 10,000; 64 bodies ran 0.93x at
+ * 10,000: the update's prefetches stop at the end of its range, a third of the time there) */
+#ifndef OSP_FUSE_CHUNK
+#define OSP_FUSE_CHUNK 512
+#endif
+
+double osp_rigid_kick_drift_update_range(osp_system *s, double h, double dt, int b0, int b1,
+                                         double *restrict rows, double hp)
+{
+  double m = 0.0;
+  for (int c0 = b0; c0 < b1; c0 += OSP_FUSE_CHUNK) {
+    const int c1 = c0 + OSP_FUSE_CHUNK < b1 ? c0 + OSP_FUSE_CHUNK : b1;
+    osp_rigid_kick_drift_range(s, h, dt, c0, c1);
+    const double r = osp_system_update_spheres_range(s, c0, c1, rows, hp);
+    m = m != m ? m : (r > m || r != r ? r : m); /* the largest, NaN once any is */
+  }
+  return m;
+}
+
 void osp_system_update_spheres(osp_system *s)
 {
   OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, lo, hi, NULL, 0.0));

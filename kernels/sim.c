@@ -23,7 +23,7 @@
 #endif
 
 const char *const osp_timer_names[OSP_T_COUNT] = {
-    "step", "  kick+drift+rotate", "  sphere update", "  neighbour list", "  candidate scan",
+    "step", "  kick+drift+spheres", "  step barrier", "  neighbour list", "  candidate scan",
     "  morton sort", "  pair forces", "  wall forces", "  reduce+kick"};
 
 #ifdef OSP_NTIMING
@@ -293,15 +293,14 @@ static void run_team(team_run *r, int t, int team)
     double *rows = (k & 1) && rows1 ? rows1 : rows0;
     double *slot = r->slot + (one_barrier ? (k & 1) * team : 0);
     const double t_step = osp_wtime();
-    {
+    { /* kick, drift, rotate and update the spheres, chunk by chunk of bodies (rigid.h) */
       TIMER_START(sim, OSP_T_DRIFT);
-      osp_rigid_kick_drift_range(s, half, dt, b0, b1);
+      slot[t] = osp_rigid_kick_drift_update_range(s, half, dt, b0, b1, rows, half);
       if (lead) TIMER_STOP(sim, OSP_T_DRIFT);
     }
     double d2 = 0.0;
     {
       TIMER_START(sim, OSP_T_SPHERES);
-      slot[t] = osp_system_update_spheres_range(s, b0, b1, rows, half);
       if (team > 1) {
         *busy += osp_wtime() - t_mark;
         slot[2 * team + t] = *busy;

@@ -40,8 +40,8 @@
 /** Timer table (CoMD style): enum plus names, indentation shows nesting. */
 enum osp_timer {
   OSP_T_STEP,     //!< whole steps
-  OSP_T_DRIFT,    //!< first half kick + drift + free rotation
-  OSP_T_SPHERES,  //!< sphere positions/velocities from bodies, skin check
+  OSP_T_DRIFT,    //!< first half kick + drift + free rotation + sphere positions/velocities and skin check, fused by chunks of bodies
+  OSP_T_SPHERES,  //!< the step's barrier (threads) and the team's largest displacement
   OSP_T_NEIGH,    //!< binning + neighbour list (+ the candidate scan after it)
   OSP_T_SCAN,     //!< candidate scans between builds
   OSP_T_SORT,     //!< Morton re-sort

@@ -8,6 +8,12 @@
 # difference in the last bit of any position, velocity, orientation or angular momentum grows
 # past that long before the end) and the JSON result without its timings and build fields (phi,
 # steps, the kinetic energy per particle to 17 digits, surface and slab).
+# The kernels' fused multiply-adds are written out (_mm512_fmadd_pd in the AVX-512 bodies,
+# fma() in the portable loops and the rotation; the build forbids contraction), and a fused
+# multiply-add is one correctly rounded operation on every target: an instruction on native
+# and x86-64-v3, a libm call in the x86-64 build (glibc picks its FMA3 version where the CPU
+# has one, a software one elsewhere: the same value, slower), so the three builds still give
+# the same bits, and this test still asserts it.
 # usage: bash tests/cross_build.sh NATIVE_OSPACK X86_64_V3_OSPACK PORTABLE_OSPACK
 # Exit 0: the same everywhere; 1: a difference or a failed pour; 77: cannot test here (this
 # machine has no AVX-512, so the native build would not run the AVX-512 code).

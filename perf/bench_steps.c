@@ -223,6 +223,18 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
                "the listed pairs overlap)\n",
           bi.pairs, bi.pairs / ns, 1e3 * s->par.skin, bi.contacts,
           bi.pairs > 0 ? 100.0 * bi.contacts / bi.pairs : 0.0);
+  { /* memory locality of the list: how far (in spheres) a pair's second member lies from its
+     * first, the reach of the pair loop's row loads and -f scatter (Morton order) */
+    const osp_neigh *nl = sim->nl;
+    long far[5] = {0, 0, 0, 0, 0};
+    const int lim[5] = {64, 1024, 16384, 65536, 262144};
+    for (int i = 0; i < nl->n; i++)
+      for (long k = nl->start[i]; k < nl->start[i + 1]; k++)
+        for (int u = 0; u < 5; u++) far[u] += nl->list[k] - i > lim[u];
+    const double np = (double)(nl->start[nl->n] > 0 ? nl->start[nl->n] : 1);
+    fprintf(out, "  reach    j - i > 64: %.1f%%, > 1024: %.2f%%, > 16384: %.3f%%, > 65536: %.3f%%, > 262144: %.3f%% of the pairs\n",
+            100.0 * far[0] / np, 100.0 * far[1] / np, 100.0 * far[2] / np, 100.0 * far[3] / np, 100.0 * far[4] / np);
+  }
   fprintf(out, "  repeats  %d (median and minimum of the samples)\n\n", c->repeats);
 
   step_ctx ctx = {sim, &t->shape, 1.0, c->phi_points, 1, OSP_OK};

@@ -262,12 +262,88 @@ static void test_sphere_update_paths(void **state)
   }
 }
 
+/* The fused body pass (kick, drift, rotate, then the spheres, chunk by chunk of bodies) gives
+ * what the two passes give one after the other, bit for bit, over ranges that cross chunk
+ * boundaries (1,300 bodies: chunks of 512). */
+static void test_fused_body_pass(void **state)
+{
+  (void)state;
+  osp_shape sh = asymmetric();
+  osp_params par;
+  osp_params_defaults(&par);
+  const int nb = 1300;
+  const double L = 0.2;
+  osp_system *s[2];
+  double *rows[2];
+  for (int p = 0; p < 2; p++) {
+    assert_int_equal(osp_system_create(&s[p], &sh, nb, L, L, &par), OSP_OK);
+    unsigned long long st = 777;
+    osp_system *y = s[p];
+    for (int b = 0; b < nb; b++) {
+      y->X[b] = L * lcg(&st);
+      y->Y[b] = L * lcg(&st);
+      y->Z[b] = 0.01 + 0.01 * lcg(&st);
+      y->VX[b] = lcg(&st) - 0.5;
+      y->VY[b] = lcg(&st) - 0.5;
+      y->VZ[b] = lcg(&st) - 0.5;
+      y->FX[b] = 1e-3 * (lcg(&st) - 0.5);
+      y->FY[b] = 1e-3 * (lcg(&st) - 0.5);
+      y->FZ[b] = 1e-3 * (lcg(&st) - 0.5);
+      y->TX[b] = 1e-6 * (lcg(&st) - 0.5);
+      y->TY[b] = 1e-6 * (lcg(&st) - 0.5);
+      y->TZ[b] = 1e-6 * (lcg(&st) - 0.5);
+      double q[4], nq = 0;
+      for (int k = 0; k < 4; k++) {
+        q[k] = lcg(&st) - 0.5;
+        nq += q[k] * q[k];
+      }
+      y->q0[b] = q[0] / sqrt(nq);
+      y->q1[b] = q[1] / sqrt(nq);
+      y->q2[b] = q[2] / sqrt(nq);
+      y->q3[b] = q[3] / sqrt(nq);
+      /* most bodies slow (the polynomial rotation), every 97th fast (libm's) */
+      const double w = b % 97 ? 50.0 : 5e4;
+      y->Lb1[b] = y->I1[b] * w * (lcg(&st) - 0.5);
+      y->Lb2[b] = y->I2[b] * w * (lcg(&st) - 0.5);
+      y->Lb3[b] = y->I3[b] * w * (lcg(&st) - 0.5);
+    }
+    for (int i = 0; i < y->nsph; i++) {
+      y->x0[i] = y->X[y->body[i]];
+      y->y0[i] = y->Y[y->body[i]];
+      y->z0[i] = y->Z[y->body[i]];
+    }
+    rows[p] = osp_alloc(8 * (size_t)y->nsph, sizeof(double));
+  }
+  const int ranges[3][2] = {{0, nb}, {100, 1100}, {511, 513}};
+  const double h = 3.7e-5, dt = 7.4e-5;
+  for (int g = 0; g < 3; g++) {
+    const int b0 = ranges[g][0], b1 = ranges[g][1];
+    osp_rigid_kick_drift_range(s[0], h, dt, b0, b1);
+    const double m0 = osp_system_update_spheres_range(s[0], b0, b1, rows[0], h);
+    const double m1 = osp_rigid_kick_drift_update_range(s[1], h, dt, b0, b1, rows[1], h);
+    assert_memory_equal(&m0, &m1, sizeof m0);
+    const double *a[] = {s[0]->X, s[0]->Y, s[0]->Z, s[0]->VX, s[0]->q0, s[0]->q3, s[0]->Lb1, s[0]->Lb3};
+    const double *c[] = {s[1]->X, s[1]->Y, s[1]->Z, s[1]->VX, s[1]->q0, s[1]->q3, s[1]->Lb1, s[1]->Lb3};
+    for (int k = 0; k < 8; k++) assert_memory_equal(a[k], c[k], (size_t)nb * sizeof(double));
+    const double *u[] = {s[0]->x, s[0]->y, s[0]->z, s[0]->vx, s[0]->vy, s[0]->vz};
+    const double *v[] = {s[1]->x, s[1]->y, s[1]->z, s[1]->vx, s[1]->vy, s[1]->vz};
+    for (int k = 0; k < 6; k++) assert_memory_equal(u[k], v[k], (size_t)s[0]->nsph * sizeof(double));
+    const int i0 = s[0]->first[b0], i1 = s[0]->first[b1 - 1] + s[0]->count[b1 - 1];
+    assert_memory_equal(rows[0] + 8 * (size_t)i0, rows[1] + 8 * (size_t)i0, 8 * (size_t)(i1 - i0) * sizeof(double));
+  }
+  for (int p = 0; p < 2; p++) {
+    osp_free(&rows[p]);
+    osp_system_destroy(&s[p]);
+  }
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_torque_free_top),
       cmocka_unit_test(test_free_fall),
       cmocka_unit_test(test_sphere_update_paths),
+      cmocka_unit_test(test_fused_body_pass),
   };
   return osp_run_tests(tests);
 }

@@ -32,9 +32,9 @@ void osp_rigid_kick_drift_range(osp_system *sys, double h, double dt, int b0, in
 void osp_rigid_reduce_kick_range(osp_system *sys, double h, int b0, int b1);
 double osp_system_update_spheres_range(osp_system *sys, int b0, int b1, double *rows, double h);
 /** osp_rigid_kick_drift_range(h, dt) and then osp_system_update_spheres_range(rows, hp) over
- *  chunks of bodies of [b0, b1), so that a chunk's body arrays are still in L1 for the sphere
- *  update: the same results, bit for bit; returns the update's largest squared displacement
- *  (NaN if any). */
+ *  chunks of 512 bodies of [b0, b1), so that a chunk's body arrays are still in L2 for the
+ *  sphere update: the same results, bit for bit; returns the update's largest squared
+ *  displacement (NaN if any). */
 double osp_rigid_kick_drift_update_range(osp_system *sys, double h, double dt, int b0, int b1,
                                          double *rows, double hp);
 

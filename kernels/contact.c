@@ -223,10 +223,16 @@ static void force_packed(const pair_ctx *restrict c, const int *restrict ib, con
     /* the rows OSP_PREFETCH candidates ahead: far second members miss the caches at 100,000
      * trimers (1.20x there with 32 ahead, 1.09x with 16; prefetching the scatter's force
      * entries too gave nothing); no change at 10,000 */
-    for (int k = q + OSP_PREFETCH; k < q + OSP_PREFETCH + 8 && k < np; k++) {
-      _mm_prefetch((const char *)(c->pk + 8 * (size_t)jb[k]), _MM_HINT_T0);
-      _mm_prefetch((const char *)(c->pk + 8 * (size_t)ib[k]), _MM_HINT_T0);
-    }
+    if (q + OSP_PREFETCH + 8 <= np) {
+      /* written out (as a loop with its bound test it took ~10 % of the force body's samples),
+       * and only the second members' rows: the first members' come in order, and the
+       * hardware prefetcher follows them (pair loop 1.08x at 10,000 trimers, 1.14x at 100,000) */
+      const int *jp = jb + q + OSP_PREFETCH;
+#define PF(k) _mm_prefetch((const char *)(c->pk + 8 * (size_t)jp[k]), _MM_HINT_T0)
+      PF(0), PF(1), PF(2), PF(3), PF(4), PF(5), PF(6), PF(7);
+#undef PF
+    } else
+      for (int k = q + OSP_PREFETCH; k < np; k++) _mm_prefetch((const char *)(c->pk + 8 * (size_t)jb[k]), _MM_HINT_T0);
     force8(c, ib + q, jb + q, fbx + q, fby + q, fbz + q);
   }
   if (q < np) {

@@ -41,15 +41,15 @@ void osp_quat_to_matrix(double q0, double q1, double q2, double q3, double A[9])
 static inline void kick_body(osp_system *s, int b, double h)
 {
   double im = h / s->mass[b];
-  s->VX[b] += im * s->FX[b];
-  s->VY[b] += im * s->FY[b];
-  s->VZ[b] += im * s->FZ[b];
+  s->VX[b] = fma(im, s->FX[b], s->VX[b]);
+  s->VY[b] = fma(im, s->FY[b], s->VY[b]);
+  s->VZ[b] = fma(im, s->FZ[b], s->VZ[b]);
   double A[9];
   osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
   double tx = s->TX[b], ty = s->TY[b], tz = s->TZ[b];
-  s->Lb1[b] += h * (A[0] * tx + A[3] * ty + A[6] * tz);
-  s->Lb2[b] += h * (A[1] * tx + A[4] * ty + A[7] * tz);
-  s->Lb3[b] += h * (A[2] * tx + A[5] * ty + A[8] * tz);
+  s->Lb1[b] = fma(h, fma(A[6], tz, fma(A[3], ty, A[0] * tx)), s->Lb1[b]);
+  s->Lb2[b] = fma(h, fma(A[7], tz, fma(A[4], ty, A[1] * tx)), s->Lb2[b]);
+  s->Lb3[b] = fma(h, fma(A[8], tz, fma(A[5], ty, A[2] * tx)), s->Lb3[b]);
 }
 
 static void kick_range(osp_system *s, double h, int b0, int b1)
@@ -65,12 +65,14 @@ static void kick_range(osp_system *s, double h, int b0, int b1)
 static inline void sincos_poly(double x, double *c, double *s)
 {
   double x2 = x * x;
-  /* Horner form with the reciprocals as constants: no division in the hot path */
-  *s = x * (1.0 - x2 * (1.0 / 6.0) *
-                      (1.0 - x2 * (1.0 / 20.0) * (1.0 - x2 * (1.0 / 42.0) * (1.0 - x2 * (1.0 / 72.0)))));
-  *c = 1.0 - x2 * 0.5 *
-                 (1.0 - x2 * (1.0 / 12.0) *
-                            (1.0 - x2 * (1.0 / 30.0) * (1.0 - x2 * (1.0 / 56.0) * (1.0 - x2 * (1.0 / 90.0)))));
+  /* Horner form with the reciprocals as constants (no division in the hot path), each level
+   * one fused multiply-add: the products x2 / k are off the dependency chain */
+  *s = x * fma(-x2 * (1.0 / 6.0),
+               fma(-x2 * (1.0 / 20.0), fma(-x2 * (1.0 / 42.0), fma(-x2, 1.0 / 72.0, 1.0), 1.0), 1.0), 1.0);
+  *c = fma(-x2 * 0.5,
+           fma(-x2 * (1.0 / 12.0),
+               fma(-x2 * (1.0 / 30.0), fma(-x2 * (1.0 / 56.0), fma(-x2, 1.0 / 90.0, 1.0), 1.0), 1.0), 1.0),
+           1.0);
 }
 
 /* Free rotation about body axis k (0, 1, 2, a compile-time constant at every call) by the
@@ -90,18 +92,18 @@ static inline void rotate_axis(int k, double t, double invI, double *q0, double 
   double a = *q0, b = *q1, cq = *q2, d = *q3;
   /* q (c, sn e_k) */
   if (k == 0) {
-    *q0 = a * c - b * sn; *q1 = b * c + a * sn; *q2 = cq * c + d * sn; *q3 = d * c - cq * sn;
+    *q0 = fma(-b, sn, a * c); *q1 = fma(a, sn, b * c); *q2 = fma(d, sn, cq * c); *q3 = fma(-cq, sn, d * c);
   } else if (k == 1) {
-    *q0 = a * c - cq * sn; *q1 = b * c - d * sn; *q2 = cq * c + a * sn; *q3 = d * c + b * sn;
+    *q0 = fma(-cq, sn, a * c); *q1 = fma(-d, sn, b * c); *q2 = fma(a, sn, cq * c); *q3 = fma(b, sn, d * c);
   } else {
-    *q0 = a * c - d * sn; *q1 = b * c + cq * sn; *q2 = cq * c - b * sn; *q3 = d * c + a * sn;
+    *q0 = fma(-d, sn, a * c); *q1 = fma(cq, sn, b * c); *q2 = fma(-b, sn, cq * c); *q3 = fma(a, sn, d * c);
   }
-  double cp = c * c - sn * sn, sp = 2.0 * sn * c; /* double angle */
+  double cp = fma(-sn, sn, c * c), sp = 2.0 * sn * c; /* double angle */
   /* Lb <- R_k(-phi) Lb on the two other components (i, j) = (k+1, k+2) mod 3 */
   double *Li = k == 0 ? L1 : (k == 1 ? L2 : L0), *Lj = k == 0 ? L2 : (k == 1 ? L0 : L1);
   double li = *Li, lj = *Lj;
-  *Li = cp * li + sp * lj;
-  *Lj = -sp * li + cp * lj;
+  *Li = fma(sp, lj, cp * li);
+  *Lj = fma(cp, lj, -sp * li);
 }
 
 /* The symmetric splitting R1(dt/2) R2(dt/2) R3(dt) R2(dt/2) R1(dt/2) of one body, in place. */
@@ -213,8 +215,14 @@ int osp_rigid_simd = 1;
  * are at most 8 consecutive bodies (each owns at least one sphere), so each body field is one
  * load of 8 bodies and one permute by (body[i] - body of the first sphere) instead of a
  * gather; the outputs go to the arrays as they are and, transposed in registers, to the rows.
- * Each lane does the scalar loop's operations in its order (no FMA), so the two agree bit for
- * bit; the last block is masked. */
+ * Each lane does the scalar loop's operations in its order, its fma() as _mm512_fmadd_pd, so
+ * the two agree bit for bit; the last block is masked.  Each lane also rebuilds its body's
+ * rotation matrix and angular velocity: computing them once per body (a chunk of 64 bodies,
+ * one per lane, into an L1 buffer the spheres then permute from) ran 0.89-0.91x as fast, the
+ * arithmetic hiding under the loads (perf/results/step-ceiling.md).  Per sphere (trimers):
+ * 68 B read (8 sphere arrays and the body index), 112 B written (x y z vx vy vz and the
+ * 64-byte row; as much again read for ownership), 176 B per body read (22 body arrays), 59 B a
+ * sphere: 351 B with the reads for ownership. */
 static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restrict rows, double h)
 {
   if (b0 >= b1) return 0.0;
@@ -244,14 +252,18 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     { /* 30 streams are more than the hardware prefetcher follows from memory (1.10x at
        * 100,000 trimers): each array's line OSP_UPDATE_PREFETCH spheres ahead */
       const int ip = i + OSP_UPDATE_PREFETCH < iend ? i + OSP_UPDATE_PREFETCH : iend - 1;
-      const double *pa[] = {ox, oy, oz, x0, y0, z0, r, invm, x, y, z, vx, vy, vz};
-      for (int a = 0; a < 14; a++) _mm_prefetch((const char *)(pa[a] + ip), _MM_HINT_T0);
+      /* written out: from arrays of pointers GCC copied the pointers through the stack at
+       * every block (~8 % of the update's samples) */
+#define PF(a, k) _mm_prefetch((const char *)((a) + (k)), _MM_HINT_T0)
+      PF(ox, ip), PF(oy, ip), PF(oz, ip), PF(x0, ip), PF(y0, ip), PF(z0, ip), PF(r, ip);
+      PF(invm, ip), PF(x, ip), PF(y, ip), PF(z, ip), PF(vx, ip), PF(vy, ip), PF(vz, ip);
       if (((i - i0) & 15) == 0) { /* the bodies' lines, at least as often as the spheres use them */
         const int bp = body[ip];
-        const double *pb[] = {q0, q1, q2, q3, L1, L2, L3, iI1, iI2, iI3, PX, PY, PZ, VX, VY, VZ,
-                              FX, FY, FZ, TX, TY, TZ};
-        for (int a = 0; a < 22; a++) _mm_prefetch((const char *)(pb[a] + bp), _MM_HINT_T0);
+        PF(q0, bp), PF(q1, bp), PF(q2, bp), PF(q3, bp), PF(L1, bp), PF(L2, bp), PF(L3, bp);
+        PF(iI1, bp), PF(iI2, bp), PF(iI3, bp), PF(PX, bp), PF(PY, bp), PF(PZ, bp), PF(VX, bp);
+        PF(VY, bp), PF(VZ, bp), PF(FX, bp), PF(FY, bp), PF(FZ, bp), PF(TX, bp), PF(TY, bp), PF(TZ, bp);
       }
+#undef PF
     }
     const int bb = body[i], nb = b1 - bb < 8 ? b1 - bb : 8;
     const __mmask8 bm = (__mmask8)((1u << nb) - 1u);
@@ -276,20 +288,19 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     const __m512d A6 = _mm512_mul_pd(two, _mm512_sub_pd(p13, p02));
     const __m512d A7 = _mm512_mul_pd(two, _mm512_add_pd(p23, p01));
     const __m512d A8 = _mm512_add_pd(_mm512_sub_pd(_mm512_sub_pd(p00, p11), p22), p33);
-#define DOT3(a, b, c, u, v, w) \
-  _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(a, u), _mm512_mul_pd(b, v)), _mm512_mul_pd(c, w))
+#define DOT3(a, b, c, u, v, w) _mm512_fmadd_pd(c, w, _mm512_fmadd_pd(b, v, _mm512_mul_pd(a, u)))
     /* the velocities the damping sees, predicted to the end of the step (see the scalar loop) */
     const __m512d im = SPH8(invm);
-    const __m512d U = _mm512_add_pd(SPREAD(BODY8(VX)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FX)), im)));
-    const __m512d V = _mm512_add_pd(SPREAD(BODY8(VY)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FY)), im)));
-    const __m512d W = _mm512_add_pd(SPREAD(BODY8(VZ)), _mm512_mul_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FZ)), im)));
+    const __m512d U = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FX)), im), SPREAD(BODY8(VX)));
+    const __m512d V = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FY)), im), SPREAD(BODY8(VY)));
+    const __m512d W = _mm512_fmadd_pd(hv, _mm512_mul_pd(SPREAD(BODY8(FZ)), im), SPREAD(BODY8(VZ)));
     const __m512d tsx = SPREAD(BODY8(TX)), tsy = SPREAD(BODY8(TY)), tsz = SPREAD(BODY8(TZ));
     const __m512d tb1 = DOT3(A0, A3, A6, tsx, tsy, tsz);
     const __m512d tb2 = DOT3(A1, A4, A7, tsx, tsy, tsz);
     const __m512d tb3 = DOT3(A2, A5, A8, tsx, tsy, tsz);
-    const __m512d wb1 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L1)), _mm512_mul_pd(hv, tb1)), SPREAD(BODY8(iI1)));
-    const __m512d wb2 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L2)), _mm512_mul_pd(hv, tb2)), SPREAD(BODY8(iI2)));
-    const __m512d wb3 = _mm512_mul_pd(_mm512_add_pd(SPREAD(BODY8(L3)), _mm512_mul_pd(hv, tb3)), SPREAD(BODY8(iI3)));
+    const __m512d wb1 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb1, SPREAD(BODY8(L1))), SPREAD(BODY8(iI1)));
+    const __m512d wb2 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb2, SPREAD(BODY8(L2))), SPREAD(BODY8(iI2)));
+    const __m512d wb3 = _mm512_mul_pd(_mm512_fmadd_pd(hv, tb3, SPREAD(BODY8(L3))), SPREAD(BODY8(iI3)));
     const __m512d wx = DOT3(A0, A1, A2, wb1, wb2, wb3);
     const __m512d wy = DOT3(A3, A4, A5, wb1, wb2, wb3);
     const __m512d wz = DOT3(A6, A7, A8, wb1, wb2, wb3);
@@ -299,15 +310,14 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
     const __m512d dz = DOT3(A6, A7, A8, ox_, oy_, oz_);
 #undef DOT3
     const __m512d xi = _mm512_add_pd(X, dx), yi = _mm512_add_pd(Y, dy), zi = _mm512_add_pd(Z, dz);
-    const __m512d ui = _mm512_sub_pd(_mm512_add_pd(U, _mm512_mul_pd(wy, dz)), _mm512_mul_pd(wz, dy));
-    const __m512d vi = _mm512_sub_pd(_mm512_add_pd(V, _mm512_mul_pd(wz, dx)), _mm512_mul_pd(wx, dz));
-    const __m512d wi = _mm512_sub_pd(_mm512_add_pd(W, _mm512_mul_pd(wx, dy)), _mm512_mul_pd(wy, dx));
+    const __m512d ui = _mm512_fnmadd_pd(wz, dy, _mm512_fmadd_pd(wy, dz, U));
+    const __m512d vi = _mm512_fnmadd_pd(wx, dz, _mm512_fmadd_pd(wz, dx, V));
+    const __m512d wi = _mm512_fnmadd_pd(wy, dx, _mm512_fmadd_pd(wx, dy, W));
     __m512d ex = _mm512_sub_pd(xi, SPH8(x0)), ey = _mm512_sub_pd(yi, SPH8(y0));
     const __m512d ez = _mm512_sub_pd(zi, SPH8(z0));
-    ex = _mm512_sub_pd(ex, _mm512_mul_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), OSP_ROUND_NEAREST)));
-    ey = _mm512_sub_pd(ey, _mm512_mul_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), OSP_ROUND_NEAREST)));
-    const __m512d e2 = _mm512_maskz_mov_pd(
-        sm, _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(ex, ex), _mm512_mul_pd(ey, ey)), _mm512_mul_pd(ez, ez)));
+    ex = _mm512_fnmadd_pd(lx, _mm512_roundscale_pd(_mm512_mul_pd(ex, ilx), OSP_ROUND_NEAREST), ex);
+    ey = _mm512_fnmadd_pd(ly, _mm512_roundscale_pd(_mm512_mul_pd(ey, ily), OSP_ROUND_NEAREST), ey);
+    const __m512d e2 = _mm512_maskz_mov_pd(sm, _mm512_fmadd_pd(ez, ez, _mm512_fmadd_pd(ey, ey, _mm512_mul_pd(ex, ex))));
     m = _mm512_max_pd(e2, m); /* e2 > m ? e2 : m, as the scalar loop */
     probe = _mm512_add_pd(probe, _mm512_mul_pd(zero, e2));
     _mm512_mask_storeu_pd(x + i, sm, xi);
@@ -365,28 +375,29 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
      * force and torque: V + h F/m, w = (Lb + h A^T T) / I (h = dt/2 in a step: the body
      * velocities here are the half step's, and a half-step velocity in the damping makes the
      * restitution err to first order in dt; h = 0: the body velocities as they are) */
-    const double tb1 = A[0] * TX[b] + A[3] * TY[b] + A[6] * TZ[b];
-    const double tb2 = A[1] * TX[b] + A[4] * TY[b] + A[7] * TZ[b];
-    const double tb3 = A[2] * TX[b] + A[5] * TY[b] + A[8] * TZ[b];
-    const double wb1 = (L1[b] + h * tb1) * iI1[b], wb2 = (L2[b] + h * tb2) * iI2[b];
-    const double wb3 = (L3[b] + h * tb3) * iI3[b];
-    const double wx = A[0] * wb1 + A[1] * wb2 + A[2] * wb3;
-    const double wy = A[3] * wb1 + A[4] * wb2 + A[5] * wb3;
-    const double wz = A[6] * wb1 + A[7] * wb2 + A[8] * wb3;
+    const double tb1 = fma(A[6], TZ[b], fma(A[3], TY[b], A[0] * TX[b]));
+    const double tb2 = fma(A[7], TZ[b], fma(A[4], TY[b], A[1] * TX[b]));
+    const double tb3 = fma(A[8], TZ[b], fma(A[5], TY[b], A[2] * TX[b]));
+    const double wb1 = fma(h, tb1, L1[b]) * iI1[b], wb2 = fma(h, tb2, L2[b]) * iI2[b];
+    const double wb3 = fma(h, tb3, L3[b]) * iI3[b];
+    const double wx = fma(A[2], wb3, fma(A[1], wb2, A[0] * wb1));
+    const double wy = fma(A[5], wb3, fma(A[4], wb2, A[3] * wb1));
+    const double wz = fma(A[8], wb3, fma(A[7], wb2, A[6] * wb1));
     const double X = PX[b], Y = PY[b], Z = PZ[b];
     const int i0 = first[b], i1 = i0 + count[b];
     for (int i = i0; i < i1; i++) {
-      const double U = VX[b] + h * (FX[b] * invm[i]), V = VY[b] + h * (FY[b] * invm[i]);
-      const double W = VZ[b] + h * (FZ[b] * invm[i]);
-      const double dx = A[0] * ox[i] + A[1] * oy[i] + A[2] * oz[i];
-      const double dy = A[3] * ox[i] + A[4] * oy[i] + A[5] * oz[i];
-      const double dz = A[6] * ox[i] + A[7] * oy[i] + A[8] * oz[i];
+      const double U = fma(h, FX[b] * invm[i], VX[b]), V = fma(h, FY[b] * invm[i], VY[b]);
+      const double W = fma(h, FZ[b] * invm[i], VZ[b]);
+      const double dx = fma(A[2], oz[i], fma(A[1], oy[i], A[0] * ox[i]));
+      const double dy = fma(A[5], oz[i], fma(A[4], oy[i], A[3] * ox[i]));
+      const double dz = fma(A[8], oz[i], fma(A[7], oy[i], A[6] * ox[i]));
       const double xi = X + dx, yi = Y + dy, zi = Z + dz;
-      const double ui = U + wy * dz - wz * dy, vi = V + wz * dx - wx * dz, wi = W + wx * dy - wy * dx;
+      const double ui = fma(-wz, dy, fma(wy, dz, U)), vi = fma(-wx, dz, fma(wz, dx, V));
+      const double wi = fma(-wy, dx, fma(wx, dy, W));
       double ex = xi - x0[i], ey = yi - y0[i], ez = zi - z0[i];
-      ex -= lx * rint(ex * ilx);
-      ey -= ly * rint(ey * ily);
-      const double e2 = ex * ex + ey * ey + ez * ez;
+      ex = fma(-lx, rint(ex * ilx), ex);
+      ey = fma(-ly, rint(ey * ily), ey);
+      const double e2 = fma(ez, ez, fma(ey, ey, ex * ex));
       m = e2 > m ? e2 : m; /* a max instruction, no branch */
       probe += 0.0 * e2;
       x[i] = xi;
@@ -409,6 +420,27 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
     }
   }
   return m + probe;
+}
+
+/* bodies a fused pass kicks, drifts, rotates and then updates the spheres of at a time: their
+ * ~30 arrays (~120 KB at 512 bodies) are still in L2 when the sphere update reads them back
+ * (1.075x on the whole step at 100,000 trimers, 1.007x at 10,000; 64 bodies ran 0.93x at
+ * 10,000: the update's prefetches stop at the end of its range, a third of the time there) */
+#ifndef OSP_FUSE_CHUNK
+#define OSP_FUSE_CHUNK 512
+#endif
+
+double osp_rigid_kick_drift_update_range(osp_system *s, double h, double dt, int b0, int b1,
+                                         double *restrict rows, double hp)
+{
+  double m = 0.0;
+  for (int c0 = b0; c0 < b1; c0 += OSP_FUSE_CHUNK) {
+    const int c1 = c0 + OSP_FUSE_CHUNK < b1 ? c0 + OSP_FUSE_CHUNK : b1;
+    osp_rigid_kick_drift_range(s, h, dt, c0, c1);
+    const double r = osp_system_update_spheres_range(s, c0, c1, rows, hp);
+    m = m != m ? m : (r > m || r != r ? r : m); /* the largest, NaN once any is */
+  }
+  return m;
 }
 
 void osp_system_update_spheres(osp_system *s)

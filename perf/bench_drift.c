@@ -547,7 +547,7 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
       if (t >= c->t_max) stop = 1;
     }
     if (st) break;
-    qsort(sp.v, (size_t)sp.n, sizeof *sp.v, cmp_double);
+    if (sp.n > 0) qsort(sp.v, (size_t)sp.n, sizeof *sp.v, cmp_double); /* no impacts yet: no array */
     double vmax = sp.n ? sp.v[sp.n - 1] : 0.0, v99 = sp.n ? sp.v[(long)(0.99 * (sp.n - 1))] : 0.0;
     double v50 = sp.n ? sp.v[(sp.n - 1) / 2] : 0.0;
     long above = 0;

@@ -261,98 +261,169 @@ static int imbalanced(const osp_sim *sim, const double *bt, int team)
  * keeps the arrays from moving while they are read.  Every decision uses values all threads
  * see alike (the slots, the step count from step0), so all take the same branch.  Timers
  * are thread 0's. */
+/* One thread's part of a team run: its spheres [s0, s1) and bodies [b0, b1), the pair loop's
+ * packed rows (two sets with two or more threads, used in alternate steps: then one barrier a
+ * step), its barrier state and its busy time. */
+typedef struct team_member {
+  int t, team, lead;
+  int s0, s1, b0, b1;
+  double *rows0, *rows1;
+  int one_barrier;
+  int sense;
+  long spin;
+  double *busy, t_mark;
+} team_member;
+
+static void member_init(team_member *m, const team_run *r, int t, int team)
+{
+  const osp_sim *sim = r->sim;
+  const osp_system *s = sim->sys;
+  const osp_neigh *nl = sim->nl;
+  m->t = t;
+  m->team = team;
+  m->lead = t == 0;
+  m->s0 = 0;
+  m->s1 = s->nsph;
+  if (team > 1) {
+    m->s0 = nl->xsplit[t];
+    m->s1 = nl->xsplit[t + 1];
+  }
+  m->b0 = m->s0 < s->nsph ? s->body[m->s0] : s->nbody;
+  m->b1 = m->s1 < s->nsph ? s->body[m->s1] : s->nbody;
+  m->rows0 = m->rows1 = NULL;
+#ifdef __AVX512F__
+  if (osp_contact_packed && !sim->use_ref && nl->cap_pk >= s->nsph) {
+    m->rows0 = nl->pk;
+    m->rows1 = team > 1 ? nl->pk2 : NULL;
+  }
+#endif
+  m->one_barrier = m->rows1 != NULL;
+  m->sense = 0;
+  m->spin = OSP_BARRIER_SPIN; /* more threads than CPUs: a spinning thread holds a CPU a
+                               * working one needs, so yield at once */
+#ifdef _OPENMP
+  if (team > omp_get_num_procs()) m->spin = 0;
+#endif
+  m->busy = team > 1 ? sim->busy + t : NULL;
+  m->t_mark = osp_wtime();
+}
+
+/* Wait for the team, the wait not counted as busy time. */
+static void member_wait(team_member *m, team_run *r)
+{
+  *m->busy += osp_wtime() - m->t_mark;
+  team_wait(&r->bar, m->team, &m->sense, m->spin);
+  m->t_mark = osp_wtime();
+}
+
+/* Kick, drift, rotate and update the spheres, chunk by chunk of bodies (rigid.h); each thread's
+ * largest squared displacement goes to its slot. */
+static void move_bodies(team_run *r, const team_member *m, double *rows, double *slot)
+{
+  osp_sim *sim = r->sim;
+  osp_system *s = sim->sys;
+  const double dt = s->dt, half = 0.5 * s->dt;
+  TIMER_START(sim, OSP_T_DRIFT);
+  slot[m->t] = osp_rigid_kick_drift_update_range(s, half, dt, m->b0, m->b1, rows, half);
+  if (m->lead) TIMER_STOP(sim, OSP_T_DRIFT);
+}
+
+/* The team's largest squared displacement, every thread the same (NaN included), after the
+ * step's barrier; each thread's busy time goes to its slot for the balance. */
+static double agree_displacement(team_run *r, team_member *m, double *slot)
+{
+  osp_sim *sim = r->sim;
+  double d2 = 0.0;
+  TIMER_START(sim, OSP_T_SPHERES);
+  if (m->team > 1) {
+    *m->busy += osp_wtime() - m->t_mark;
+    slot[2 * m->team + m->t] = *m->busy;
+    team_wait(&r->bar, m->team, &m->sense, m->spin);
+    m->t_mark = osp_wtime();
+  }
+  for (int u = 0; u < m->team; u++)
+    d2 = slot[u] > d2 || slot[u] != slot[u] ? slot[u] : d2;
+  if (m->lead) TIMER_STOP(sim, OSP_T_SPHERES);
+  return d2;
+}
+
+/* Whether step k must stop the team before its forces: 1 when the lists must be refreshed (a
+ * sphere moved half the candidate skin, a NaN, lists changed behind the simulation's back, or
+ * a long quiet epoch that a narrower skin would serve), 2 when the threads' speeds moved
+ * enough to deal the candidates out again; 0 to go on.  Every thread decides alike. */
+static int must_stop(const team_run *r, const team_member *m, long k, double d2, const double *slot)
+{
+  const osp_sim *sim = r->sim;
+  const osp_neigh *nl = sim->nl;
+  const double half2 = 0.5 * sim->skin2;
+  const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
+  const long quiet = r->step0 + k + 1 - sim->scan_step; /* s->step is the lead's to advance */
+  const int narrow = quiet >= 4 * OSP_SCAN_STEPS && next_skin2(sim, sqrt(d2), quiet) < 0.5 * sim->skin2;
+  const int stale = sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow;
+  if (stale) return 1;
+  const int team = m->team;
+  const int repart = team > 1 && r->n - k > sim->repart_every && (k + 1) % sim->repart_every == 0 &&
+                     imbalanced(sim, slot + 2 * team, team);
+  return repart ? 2 : 0;
+}
+
+/* Pair and floor forces on the thread's spheres. */
+static void contact_forces(team_run *r, const team_member *m, double *rows)
+{
+  osp_sim *sim = r->sim;
+  osp_system *s = sim->sys;
+  {
+    TIMER_START(sim, OSP_T_FORCE);
+    if (sim->use_ref) osp_contact_forces_ref(s, sim->nl); /* team 1 only */
+    else osp_contact_forces_team(s, sim->nl, m->t, m->team, rows);
+    if (m->lead) TIMER_STOP(sim, OSP_T_FORCE);
+  }
+  {
+    TIMER_START(sim, OSP_T_WALL);
+    osp_contact_walls_range(s, m->s0, m->s1);
+    if (m->lead) TIMER_STOP(sim, OSP_T_WALL);
+  }
+}
+
+/* The bodies' forces and torques from their spheres, and the second half kick; with one set of
+ * rows the step's second barrier. */
+static void reduce_kick(team_run *r, team_member *m)
+{
+  osp_sim *sim = r->sim;
+  osp_system *s = sim->sys;
+  TIMER_START(sim, OSP_T_REDUCE);
+  osp_rigid_reduce_kick_range(s, 0.5 * s->dt, m->b0, m->b1);
+  if (m->team > 1 && !m->one_barrier) member_wait(m, r);
+  if (m->lead) TIMER_STOP(sim, OSP_T_REDUCE);
+}
+
+/* r->n steps by one thread of a team of `team` (t = 0 leads): move, agree on the displacement,
+ * stop for a refresh or a rebalance, forces, reduce and kick. */
 static void run_team(team_run *r, int t, int team)
 {
   osp_sim *sim = r->sim;
   osp_system *s = sim->sys;
-  const osp_neigh *nl = sim->nl;
-  const double dt = s->dt, half = 0.5 * s->dt, half2 = 0.5 * sim->skin2;
-  int s0 = 0, s1 = s->nsph;
-  if (team > 1) {
-    s0 = nl->xsplit[t];
-    s1 = nl->xsplit[t + 1];
-  }
-  const int b0 = s0 < s->nsph ? s->body[s0] : s->nbody, b1 = s1 < s->nsph ? s->body[s1] : s->nbody;
-  double *rows0 = NULL, *rows1 = NULL;
-#ifdef __AVX512F__
-  if (osp_contact_packed && !sim->use_ref && nl->cap_pk >= s->nsph) {
-    rows0 = nl->pk;
-    rows1 = team > 1 ? nl->pk2 : NULL;
-  }
-#endif
-  const int one_barrier = rows1 != NULL;
-  const int lead = t == 0;
-  int sense = 0;
-  long spin = OSP_BARRIER_SPIN; /* more threads than CPUs: a spinning thread holds a CPU a
-                                 * working one needs, so yield at once */
-#ifdef _OPENMP
-  if (team > omp_get_num_procs()) spin = 0;
-#endif
-  double *busy = team > 1 ? sim->busy + t : NULL, t_mark = osp_wtime();
+  team_member m;
+  member_init(&m, r, t, team);
   for (long k = 0; k < r->n; k++) {
-    double *rows = (k & 1) && rows1 ? rows1 : rows0;
-    double *slot = r->slot + (one_barrier ? (k & 1) * team : 0);
+    double *rows = (k & 1) && m.rows1 ? m.rows1 : m.rows0;
+    double *slot = r->slot + (m.one_barrier ? (k & 1) * team : 0);
     const double t_step = osp_wtime();
-    { /* kick, drift, rotate and update the spheres, chunk by chunk of bodies (rigid.h) */
-      TIMER_START(sim, OSP_T_DRIFT);
-      slot[t] = osp_rigid_kick_drift_update_range(s, half, dt, b0, b1, rows, half);
-      if (lead) TIMER_STOP(sim, OSP_T_DRIFT);
-    }
-    double d2 = 0.0;
-    {
-      TIMER_START(sim, OSP_T_SPHERES);
-      if (team > 1) {
-        *busy += osp_wtime() - t_mark;
-        slot[2 * team + t] = *busy;
-        team_wait(&r->bar, team, &sense, spin);
-        t_mark = osp_wtime();
-      }
-      for (int u = 0; u < team; u++) /* every thread the same maximum, NaN included */
-        d2 = slot[u] > d2 || slot[u] != slot[u] ? slot[u] : d2;
-      if (lead) TIMER_STOP(sim, OSP_T_SPHERES);
-    }
-    /* the list or its candidates changed behind the simulation's back (a benchmark, a test):
-     * start afresh rather than trust them */
-    const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
-    /* a long quiet epoch: rescan with a narrower candidate skin */
-    const long quiet = r->step0 + k + 1 - sim->scan_step; /* s->step is the lead's to advance */
-    const int narrow = quiet >= 4 * OSP_SCAN_STEPS && next_skin2(sim, sqrt(d2), quiet) < 0.5 * sim->skin2;
-    /* every so often, the busy times all threads see alike: one slower per share than
-     * another beyond the tolerance stops the run to deal the candidates out again */
-    const int stale = sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow;
-    const int repart = team > 1 && r->n - k > sim->repart_every && (k + 1) % sim->repart_every == 0 &&
-                       imbalanced(sim, slot + 2 * team, team);
-    if (stale || repart) { /* every thread takes the same branch */
-      if (lead) {
-        r->refresh = stale ? 1 : 2;
+    move_bodies(r, &m, rows, slot);
+    const double d2 = agree_displacement(r, &m, slot);
+    const int why = must_stop(r, &m, k, d2, slot);
+    if (why) { /* every thread takes the same branch */
+      if (m.lead) {
+        r->refresh = why;
         r->d2 = d2;
         r->done = k;
         r->t_step = t_step;
       }
       return;
     }
-    {
-      TIMER_START(sim, OSP_T_FORCE);
-      if (sim->use_ref) osp_contact_forces_ref(s, nl); /* team 1 only */
-      else osp_contact_forces_team(s, nl, t, team, rows);
-      if (lead) TIMER_STOP(sim, OSP_T_FORCE);
-    }
-    {
-      TIMER_START(sim, OSP_T_WALL);
-      osp_contact_walls_range(s, s0, s1);
-      if (lead) TIMER_STOP(sim, OSP_T_WALL);
-    }
-    {
-      TIMER_START(sim, OSP_T_REDUCE);
-      osp_rigid_reduce_kick_range(s, half, b0, b1);
-      if (team > 1 && !one_barrier) {
-        *busy += osp_wtime() - t_mark;
-        team_wait(&r->bar, team, &sense, spin);
-        t_mark = osp_wtime();
-      }
-      if (lead) TIMER_STOP(sim, OSP_T_REDUCE);
-    }
-    if (lead) {
+    contact_forces(r, &m, rows);
+    reduce_kick(r, &m);
+    if (m.lead) {
       s->step++;
 #ifndef OSP_NTIMING
       sim->timer[OSP_T_STEP] += osp_wtime() - t_step;
@@ -360,8 +431,8 @@ static void run_team(team_run *r, int t, int team)
 #endif
     }
   }
-  if (busy) *busy += osp_wtime() - t_mark;
-  if (lead) {
+  if (m.busy) *m.busy += osp_wtime() - m.t_mark;
+  if (m.lead) {
     r->refresh = 0;
     r->done = r->n;
   }

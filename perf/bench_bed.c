@@ -242,7 +242,7 @@ double bench_bytes_per_sphere(const osp_sim *sim, double *system, double *neigh,
   double bs = osp_system_bytes_per_sphere(s);
   /* half list: start per sphere; list, pi (ints) per allocated pair; the build's cell-ordered
    * copies and per-thread buffers; the pair loop's cross pairs, candidates and packed rows */
-  double bn = (double)osp_neigh_bytes(sim->nl) / n;
+  double bn = (double)(osp_neigh_bytes(sim->nl) + osp_pairplan_bytes(sim->plan)) / n;
   double bc = (2.0 * sim->cells->cap_sph * sizeof(int) + (double)sim->cells->cap_cell * sizeof(int)) / n;
   if (system) *system = bs;
   if (neigh) *neigh = bn;

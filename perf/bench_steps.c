@@ -91,13 +91,13 @@ static void k_neigh(void *p)
 static void k_scan(void *p)
 {
   step_ctx *c = p;
-  keep_status(c, osp_contact_candidates(c->sim->sys, c->sim->nl, c->sim->skin2));
+  keep_status(c, osp_contact_candidates(c->sim->sys, c->sim->nl, c->sim->plan, c->sim->skin2));
 }
 
 static void k_force(void *p)
 {
   step_ctx *c = p;
-  keep_status(c, osp_contact_forces_cached(c->sim->sys, c->sim->nl));
+  keep_status(c, osp_contact_forces_cached(c->sim->sys, c->sim->nl, c->sim->plan));
 }
 
 static void k_force_ref(void *p)
@@ -270,7 +270,7 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
   /* candidate scan (the simulation's skin2), then the pair forces over its candidates */
   TIME(k_scan);
   long cands = 0;
-  for (int u = 0; u < sim->nl->xnt; u++) cands += sim->nl->cn[u] - sim->nl->cx[u];
+  for (int u = 0; u < sim->plan->nt; u++) cands += sim->plan->cn[u] - sim->plan->cx[u];
   make_row(&r, "candidate scan", "pair", pairs, thr, &st, 0, 0);
   snprintf(r.limit, sizeof r.limit, "%.2f candidates per sphere (skin2 = %.2f skin), %.0f%% overlapping",
            cands / ns, OSP_SKIN2_FRAC, 100.0 * cfrac * pairs / fmax(cands, 1));

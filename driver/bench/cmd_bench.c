@@ -203,10 +203,10 @@ static int suite_run(const bench_opts *o, const bench_template *t, bench_table *
     r.sphere_steps_per_second = r.items / r.median;
     bench_table_add(tab, &r);
     long cands = 0;
-    for (int u = 0; u < sim->nl->xnt; u++) cands += sim->nl->cn[u] - sim->nl->cx[u];
+    for (int u = 0; u < sim->plan->nt; u++) cands += sim->plan->cn[u] - sim->plan->cx[u];
     printf("thread_shares:"); /* per thread: spheres, candidates (cross ones included) */
-    for (int u = 0; u < sim->nl->xnt; u++)
-      printf(" %d/%d", sim->nl->xsplit[u + 1] - sim->nl->xsplit[u], sim->nl->cn[u]);
+    for (int u = 0; u < sim->plan->nt; u++)
+      printf(" %d/%d", sim->plan->split[u + 1] - sim->plan->split[u], sim->plan->cn[u]);
     printf("\n");
     printf("thread_repartitions: %ld\n", sim->reparts);
     printf("neighbour_builds: %ld\ncandidate_scans: %ld\nlisted_pairs_per_sphere: %.3f\n"

@@ -34,7 +34,8 @@ void osp_cells_coords(const osp_cells *c, double x, double y, double z, int *ix,
 /** Half neighbour list: every pair (i, j), i < j, of spheres of different bodies with
  *  |xi - xj| < ri + rj + skin (minimum image), once.  Stored by first member (CSR: the pairs
  *  of sphere i are [start[i], start[i+1]), second members in list[]), with the first member
- *  of each pair in pi[] (so the candidate scan can run flat over all pairs). */
+ *  of each pair in pi[] (so the candidate scan can run flat over all pairs).  The pair loop's
+ *  candidates and thread plan drawn from it are an osp_pairplan (contact.h). */
 typedef struct osp_neigh {
   int n;              //!< spheres listed
   int *start;         //!< [n + 1] pair offsets by first member
@@ -52,29 +53,6 @@ typedef struct osp_neigh {
   int nbuf;           //!< per-thread pair buffers allocated
   int **buf;          //!< [nbuf] a thread's pairs before they are copied into list
   size_t *bufcap;     //!< [nbuf] their capacities (entries)
-  /* the pair loop's thread plan and candidate lists (contact.c), kept until the next build */
-  int xnt;            //!< threads planned for (0: none yet)
-  long xbuild;        //!< the build it was planned on
-  int xcap_t;         //!< threads allocated for
-  int *xsplit;        //!< [xnt + 1] first sphere of each thread's range
-  double *xw;         //!< [xcap_t] each thread's relative speed, for the split (1 until measured)
-  int xdirty;         //!< xw changed since the plan: re-plan at the next scan
-  int xw_nt;          //!< the team size xw were measured for (kept through plans for other sizes)
-  int *xstart;        //!< [xnt + 1] offsets into xk by thread
-  int *xk;            //!< cross pairs: the earlier pairs whose second member a thread owns
-  size_t xcap;        //!< allocated entries of xk
-  int **ci, **cj;     //!< [xnt] a thread's candidates (first, second member): cross, then own
-  size_t *ccap;       //!< [xnt] their capacities
-  int *cx, *cn;       //!< [xnt] cross candidates, all candidates of each thread
-  double cskin;       //!< skin of the candidates [m]
-  long cbuild;        //!< the build they were scanned from
-  int cuniform;       //!< every sphere had the same radius and mass at the scan
-  long nscan;         //!< candidate scans so far (a simulation checks that the last was its own)
-  long nrepart;       //!< new thread splits of the same candidates (osp_contact_repartition)
-  double *pk;         //!< [8 cap_pk] x y z r vx vy vz invm per sphere, one cache line (AVX-512 loop)
-  int cap_pk;         //!< spheres allocated in pk
-  double *pk2;        //!< [8 cap_pk] a second set of rows for a team of threads: steps alternate between
-                      //!< the two, so that no thread overwrites rows another may still read
 } osp_neigh;
 
 int osp_neigh_create(osp_neigh **nl, double skin);
@@ -88,18 +66,6 @@ void osp_neigh_destroy(osp_neigh **nl);
  *  does not depend on the number of threads. */
 int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *y,
                     const double *z, const double *r, const int *body, int n);
-
-/** The relative speed of thread t of a team of nt that the pair loop's split uses: the one
- *  measured for a team of this size (xw, kept through plans for other sizes, as when a
- *  benchmark alternates 1 and 2 threads), or 1. */
-static inline double osp_neigh_speed(const osp_neigh *nl, int nt, int t)
-{
-  return nl->xw && nl->xw_nt == nt && nl->xw[t] > 0.0 ? nl->xw[t] : 1.0;
-}
-
-/** Free the pair loop's per-thread plan (xsplit, xstart, the candidate lists; contact.c
- *  allocates them) and mark it absent. */
-void osp_neigh_free_plan(osp_neigh *nl);
 
 /** Bytes held by the list and its build scratch. */
 size_t osp_neigh_bytes(const osp_neigh *nl);

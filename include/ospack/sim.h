@@ -1,5 +1,5 @@
-/** \file sim.h  One DEM simulation: the system, its cell grid and neighbour list, the step
- *  loop and its timer table.
+/** \file sim.h  One DEM simulation: the system, its cell grid, neighbour list and pair plan,
+ *  the step loop and its timer table.
  *
  * A step (velocity Verlet), five passes:
  *     kick(dt/2)+drift(dt) -> spheres from bodies -> [rescan the candidate pairs if a sphere
@@ -7,8 +7,9 @@
  *     since its build may exceed (skin - skin2)/2; Morton re-sort every sort_every rebuilds]
  *     -> pair forces -> wall forces -> body force/torque (+ gravity)+kick(dt/2)
  *
- * Two lists (contact.c): the neighbour list within ri + rj + skin, rebuilt from the cells, and
- * its candidates within ri + rj + skin2 (skin2 = OSP_SKIN2_FRAC x skin), rescanned from it.  A
+ * Two lists (contact.c): the neighbour list within ri + rj + skin (osp_neigh), rebuilt from the
+ * cells, and its candidates within ri + rj + skin2 (skin2 at most OSP_SKIN2_FRAC x skin; in the
+ * pair plan, osp_pairplan, with the threads' shares), rescanned from it.  A
  * candidate scan is valid while no sphere has moved skin2/2 since it.  The list is valid for a
  * scan as long as every sphere has moved less than (skin - skin2)/2 since the build: then
  * every pair within ri + rj + skin2 at the scan is in the list.  The displacement since the
@@ -20,6 +21,7 @@
 #define OSPACK_SIM_H
 
 #include "ospack/cells.h"
+#include "ospack/contact.h"
 #include "ospack/system.h"
 
 #include <stdio.h>
@@ -55,13 +57,14 @@ typedef struct osp_sim {
   osp_system *sys;       //!< owned
   osp_cells *cells;      //!< owned
   osp_neigh *nl;         //!< owned
+  osp_pairplan *plan;    //!< owned: the pair loop's thread plan, candidates and packed rows over nl
   int use_ref;           //!< 1: reference force kernel
   int builds_since_sort; //!< neighbour builds since the last Morton sort
   double skin2;          //!< skin of the candidate pairs [m] (of the current scan)
   long scan_step;        //!< the step of the last scan
   double moved;          //!< bound on any sphere's displacement from the list build to the last scan [m]
   long scans;            //!< candidate scans so far (each build makes one)
-  long scan_id;          //!< nl->nscan after the last of them (another scan of nl: rebuild)
+  long scan_id;          //!< plan->nscan after the last of them (another scan into the plan: rebuild)
   double *slot;          //!< [2 cap_slot] the step team's per-thread largest displacements, then its busy times, by parity
   int cap_slot;          //!< entries of each half of slot (twice the threads)
   double *busy;          //!< [cap_slot] each team thread's time at work (barrier waits excluded) since the last rebalance [s]

@@ -154,28 +154,6 @@ static void free_cell_copies(osp_neigh *nl)
   osp_free(&nl->gid);
 }
 
-void osp_neigh_free_plan(osp_neigh *nl)
-{
-  for (int t = 0; t < nl->xcap_t; t++) {
-    osp_free(&nl->ci[t]);
-    osp_free(&nl->cj[t]);
-  }
-  free(nl->ci);
-  free(nl->cj);
-  free(nl->ccap);
-  free(nl->cn);
-  free(nl->cx);
-  nl->ci = nl->cj = NULL;
-  nl->ccap = NULL;
-  nl->cn = nl->cx = NULL;
-  osp_free(&nl->xsplit);
-  free(nl->xw);
-  nl->xw = NULL;
-  osp_free(&nl->xstart);
-  nl->xcap_t = 0;
-  nl->xnt = 0;
-}
-
 void osp_neigh_destroy(osp_neigh **nlp)
 {
   osp_neigh *nl = *nlp;
@@ -183,10 +161,6 @@ void osp_neigh_destroy(osp_neigh **nlp)
   osp_free(&nl->start);
   osp_free(&nl->list);
   osp_free(&nl->pi);
-  osp_neigh_free_plan(nl);
-  osp_free(&nl->xk);
-  osp_free(&nl->pk);
-  osp_free(&nl->pk2);
   free_cell_copies(nl);
   for (int t = 0; t < nl->nbuf; t++) free(nl->buf[t]);
   free(nl->buf);
@@ -433,10 +407,8 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
 
 size_t osp_neigh_bytes(const osp_neigh *nl)
 {
-  size_t b = (size_t)nl->cap_n * sizeof(int) + nl->cap * 2 * sizeof(int) + nl->xcap * sizeof(int) +
+  size_t b = (size_t)nl->cap_n * sizeof(int) + nl->cap * 2 * sizeof(int) +
              (size_t)nl->cap_g * (4 * sizeof(double) + 2 * sizeof(int));
   for (int t = 0; t < nl->nbuf; t++) b += nl->bufcap[t] * sizeof(int);
-  for (int t = 0; t < nl->xcap_t; t++) b += nl->ccap[t] * 2 * sizeof(int);
-  b += (size_t)nl->cap_pk * (nl->pk2 ? 16 : 8) * sizeof(double);
   return b;
 }

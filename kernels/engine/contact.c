@@ -40,7 +40,9 @@
  * the -f on second members above its range (the next thread's cross pairs).  Every sphere
  * receives the same contributions in the same order as on one thread: the result does not
  * depend on the number of threads.  The thread plan (ranges and cross pairs) is made once per
- * neighbour build and thread count.
+ * neighbour build and thread count (and again when the threads' measured speeds move); it is
+ * kept with the candidates and the packed rows in an osp_pairplan (contact.h), which the
+ * simulation owns beside its neighbour list.
  */
 #include "ospack/real.h"
 #include "ospack/contact.h"
@@ -80,12 +82,12 @@ typedef struct pair_ctx {
 
 int osp_contact_packed = 1;
 
-static pair_ctx make_ctx(osp_system *s, const osp_neigh *nl)
+static pair_ctx make_ctx(osp_system *s, const osp_pairplan *plan)
 {
   pair_ctx c = {s->x, s->y, s->z, s->r, s->vx, s->vy, s->vz, s->invm, s->fx, s->fy, s->fz,
                 s->periodic ? s->lx : 0.0, s->periodic ? s->ly : 0.0,
                 s->periodic ? 1.0 / s->lx : 0.0, s->periodic ? 1.0 / s->ly : 0.0,
-                (4.0 / 3.0) * s->hertz.E_star, s->hertz.alpha, NULL, nl->cuniform, 0.0, 0.0};
+                (4.0 / 3.0) * s->hertz.E_star, s->hertz.alpha, NULL, plan->cuniform, 0.0, 0.0};
   if (c.uniform && s->nsph > 0) { /* the same expressions as per pair, on the same inputs */
     const double ri = s->r[0], rj = s->r[0], rc = ri + rj;
     c.kn0 = c.c43E * sqrt(ri * rj / rc);
@@ -318,45 +320,98 @@ static int scan_block(const pair_ctx *restrict c, const int *restrict ib, const 
   return m;
 }
 
+/* Free the plan's per-thread arrays (ranges, speeds, candidate lists) and mark it absent. */
+static void free_threads(osp_pairplan *plan)
+{
+  for (int t = 0; t < plan->cap_t; t++) {
+    osp_free(&plan->ci[t]);
+    osp_free(&plan->cj[t]);
+  }
+  free(plan->ci);
+  free(plan->cj);
+  free(plan->ccap);
+  free(plan->cn);
+  free(plan->cx);
+  plan->ci = plan->cj = NULL;
+  plan->ccap = NULL;
+  plan->cn = plan->cx = NULL;
+  osp_free(&plan->split);
+  free(plan->speed);
+  plan->speed = NULL;
+  osp_free(&plan->xstart);
+  plan->cap_t = 0;
+  plan->nt = 0;
+}
+
+int osp_pairplan_create(osp_pairplan **out)
+{
+  *out = NULL;
+  osp_pairplan *plan = calloc(1, sizeof *plan);
+  if (!plan) return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's plan");
+  plan->build = plan->cbuild = -1; /* made on no list yet */
+  *out = plan;
+  return OSP_OK;
+}
+
+void osp_pairplan_destroy(osp_pairplan **planp)
+{
+  osp_pairplan *plan = *planp;
+  if (!plan) return;
+  free_threads(plan);
+  osp_free(&plan->xk);
+  osp_free(&plan->pk);
+  osp_free(&plan->pk2);
+  free(plan);
+  *planp = NULL;
+}
+
+size_t osp_pairplan_bytes(const osp_pairplan *plan)
+{
+  size_t b = plan->xcap * sizeof(int);
+  for (int t = 0; t < plan->cap_t; t++) b += plan->ccap[t] * 2 * sizeof(int);
+  b += (size_t)plan->cap_pk * (plan->pk2 ? 16 : 8) * sizeof(double);
+  return b;
+}
+
 /* Thread ranges (by work, each beginning at a body boundary, so that a thread owns whole
  * bodies), each thread's cross pairs and room for its candidates, for nt
  * threads; OSP_ENOMEM (without a message: the caller reports it) when they cannot be
  * allocated. */
-static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
+static int plan_threads(osp_pairplan *plan, const osp_neigh *nl, int nt, const osp_system *s)
 {
-  if (nl->xnt == nt && nl->xbuild == nl->builds && !nl->xdirty) return OSP_OK;
-  nl->xdirty = 0;
-  nl->xnt = 0;
+  if (plan->nt == nt && plan->build == nl->builds && !plan->dirty) return OSP_OK;
+  plan->dirty = 0;
+  plan->nt = 0;
   const int n = nl->n;
   const long P = (long)nl->npairs;
-  if (nl->xcap_t < nt) {
-    nl->xw_nt = 0; /* the speeds go with the old arrays */
-    osp_neigh_free_plan(nl);
-    nl->ci = calloc((size_t)nt, sizeof *nl->ci);
-    nl->cj = calloc((size_t)nt, sizeof *nl->cj);
-    nl->ccap = calloc((size_t)nt, sizeof *nl->ccap);
-    nl->cn = calloc((size_t)nt, sizeof *nl->cn);
-    nl->cx = calloc((size_t)nt, sizeof *nl->cx);
-    nl->xsplit = osp_alloc((size_t)nt + 1, sizeof(int));
-    nl->xstart = osp_alloc((size_t)nt + 1, sizeof(int));
-    nl->xw = calloc((size_t)nt, sizeof *nl->xw);
-    int ok = nl->ci && nl->cj && nl->ccap && nl->cn && nl->cx && nl->xsplit && nl->xstart && nl->xw;
-    nl->xcap_t = ok ? nt : 0;
+  if (plan->cap_t < nt) {
+    plan->speed_nt = 0; /* the speeds go with the old arrays */
+    free_threads(plan);
+    plan->ci = calloc((size_t)nt, sizeof *plan->ci);
+    plan->cj = calloc((size_t)nt, sizeof *plan->cj);
+    plan->ccap = calloc((size_t)nt, sizeof *plan->ccap);
+    plan->cn = calloc((size_t)nt, sizeof *plan->cn);
+    plan->cx = calloc((size_t)nt, sizeof *plan->cx);
+    plan->split = osp_alloc((size_t)nt + 1, sizeof(int));
+    plan->xstart = osp_alloc((size_t)nt + 1, sizeof(int));
+    plan->speed = calloc((size_t)nt, sizeof *plan->speed);
+    int ok = plan->ci && plan->cj && plan->ccap && plan->cn && plan->cx && plan->split && plan->xstart && plan->speed;
+    plan->cap_t = ok ? nt : 0;
     if (!ok) return OSP_ENOMEM;
   }
-  int *split = nl->xsplit, *xs = nl->xstart;
+  int *split = plan->split, *xs = plan->xstart;
   split[0] = 0;
   split[nt] = n;
   double wsum = 0.0;
-  for (int t = 0; t < nt; t++) wsum += osp_neigh_speed(nl, nt, t);
-  /* shares of the step's work in proportion to the threads' speeds xw (equal until the
+  for (int t = 0; t < nt; t++) wsum += osp_pairplan_speed(plan, nt, t);
+  /* shares of the step's work in proportion to the threads' speeds (equal until the
    * simulation measures them), the work counted as about OSP_SPLIT_SPHERE_SHARE of it per
    * sphere (the body and sphere passes) and the rest per listed pair (the pair loop); the
    * split changes which thread computes what, never a result */
   const double ws = OSP_SPLIT_SPHERE_SHARE / (n > 0 ? n : 1), wp = (1.0 - OSP_SPLIT_SPHERE_SHARE) / (P > 0 ? P : 1);
   double wcum = 0.0;
   for (int t = 1; t < nt; t++) { /* first sphere whose work before it reaches the share of threads < t */
-    wcum += osp_neigh_speed(nl, nt, t - 1);
+    wcum += osp_pairplan_speed(plan, nt, t - 1);
     const double target = wcum / wsum;
     int lo = split[t - 1], hi = n;
     while (lo < hi) {
@@ -372,61 +427,61 @@ static int plan_threads(osp_neigh *nl, int nt, const osp_system *s)
   for (int t = 1; t < nt; t++)
     for (long k = 0; k < nl->start[split[t]]; k++)
       cnt += nl->list[k] >= split[t] && nl->list[k] < split[t + 1];
-  if (cnt > nl->xcap) {
-    osp_free(&nl->xk);
-    nl->xk = osp_alloc(cnt + cnt / 8 + 64, sizeof(int));
-    nl->xcap = nl->xk ? cnt + cnt / 8 + 64 : 0;
-    if (!nl->xk) return OSP_ENOMEM;
+  if (cnt > plan->xcap) {
+    osp_free(&plan->xk);
+    plan->xk = osp_alloc(cnt + cnt / 8 + 64, sizeof(int));
+    plan->xcap = plan->xk ? cnt + cnt / 8 + 64 : 0;
+    if (!plan->xk) return OSP_ENOMEM;
   }
   xs[0] = xs[1] = 0;
   int q = 0;
   for (int t = 1; t < nt; t++) {
     for (long k = 0; k < nl->start[split[t]]; k++)
-      if (nl->list[k] >= split[t] && nl->list[k] < split[t + 1]) nl->xk[q++] = (int)k;
+      if (nl->list[k] >= split[t] && nl->list[k] < split[t + 1]) plan->xk[q++] = (int)k;
     xs[t + 1] = q;
   }
   for (int t = 0; t < nt; t++) { /* room for every listed pair a thread scans */
     size_t need = (size_t)(xs[t + 1] - xs[t]) + (size_t)(nl->start[split[t + 1]] - nl->start[split[t]]);
-    if (need > nl->ccap[t]) {
-      osp_free(&nl->ci[t]);
-      osp_free(&nl->cj[t]);
+    if (need > plan->ccap[t]) {
+      osp_free(&plan->ci[t]);
+      osp_free(&plan->cj[t]);
       size_t cap = need + need / 8 + 64;
-      nl->ci[t] = osp_alloc(cap, sizeof(int));
-      nl->cj[t] = osp_alloc(cap, sizeof(int));
-      nl->ccap[t] = nl->ci[t] && nl->cj[t] ? cap : 0;
-      if (!nl->ccap[t]) return OSP_ENOMEM;
+      plan->ci[t] = osp_alloc(cap, sizeof(int));
+      plan->cj[t] = osp_alloc(cap, sizeof(int));
+      plan->ccap[t] = plan->ci[t] && plan->cj[t] ? cap : 0;
+      if (!plan->ccap[t]) return OSP_ENOMEM;
     }
   }
-  nl->xnt = nt;
-  nl->xbuild = nl->builds;
+  plan->nt = nt;
+  plan->build = nl->builds;
   return OSP_OK;
 }
 
 /* Thread t's candidates: its cross pairs, then its own. */
-static void scan_thread(const pair_ctx *c, osp_neigh *nl, int t, double skin2)
+static void scan_thread(const pair_ctx *c, const osp_neigh *nl, osp_pairplan *plan, int t, double skin2)
 {
   const int *I = nl->pi, *J = nl->list;
-  int *oi = nl->ci[t], *oj = nl->cj[t];
+  int *oi = plan->ci[t], *oj = plan->cj[t];
   int m = 0, ib[OSP_PAIR_BLOCK], jb[OSP_PAIR_BLOCK];
-  const int x1 = nl->xstart[t + 1];
-  for (int q = nl->xstart[t]; q < x1; q += OSP_PAIR_BLOCK) {
+  const int x1 = plan->xstart[t + 1];
+  for (int q = plan->xstart[t]; q < x1; q += OSP_PAIR_BLOCK) {
     const int np = q + OSP_PAIR_BLOCK < x1 ? OSP_PAIR_BLOCK : x1 - q;
     for (int p = 0; p < np; p++) {
-      ib[p] = I[nl->xk[q + p]];
-      jb[p] = J[nl->xk[q + p]];
+      ib[p] = I[plan->xk[q + p]];
+      jb[p] = J[plan->xk[q + p]];
     }
     m += scan_block(c, ib, jb, np, skin2, oi + m, oj + m);
   }
-  nl->cx[t] = m;
-  const long k1 = nl->start[nl->xsplit[t + 1]];
-  for (long kb = nl->start[nl->xsplit[t]]; kb < k1; kb += OSP_PAIR_BLOCK) {
+  plan->cx[t] = m;
+  const long k1 = nl->start[plan->split[t + 1]];
+  for (long kb = nl->start[plan->split[t]]; kb < k1; kb += OSP_PAIR_BLOCK) {
     const int np = (int)(kb + OSP_PAIR_BLOCK < k1 ? OSP_PAIR_BLOCK : k1 - kb);
     m += scan_block(c, I + kb, J + kb, np, skin2, oi + m, oj + m);
   }
-  nl->cn[t] = m;
+  plan->cn[t] = m;
 }
 
-int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
+int osp_contact_candidates(osp_system *s, const osp_neigh *nl, osp_pairplan *plan, double skin2)
 {
   if (!(skin2 >= 0.0) || skin2 > nl->skin)
     return OSP_ERROR(OSP_EINVAL, "candidate skin %g m outside [0, the list's skin %g m]", skin2,
@@ -435,22 +490,22 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
     return OSP_ERROR(OSP_EINVAL, "the neighbour list holds %d spheres, the system %d: rebuild it first",
                      nl->n, s->nsph);
   const int nt = osp_contact_team_size(s->nsph);
-  if (plan_threads(nl, nt, s))
+  if (plan_threads(plan, nl, nt, s))
     return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
 #ifdef __AVX512F__
-  if (nl->cap_pk < s->nsph) { /* the packed rows of the force loop */
-    osp_free(&nl->pk);
-    osp_free(&nl->pk2);
-    nl->pk = osp_alloc(8 * ((size_t)s->nsph + s->nsph / 8 + 64), sizeof(double));
-    nl->cap_pk = nl->pk ? s->nsph + s->nsph / 8 + 64 : 0;
-    if (!nl->pk) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
+  if (plan->cap_pk < s->nsph) { /* the packed rows of the force loop */
+    osp_free(&plan->pk);
+    osp_free(&plan->pk2);
+    plan->pk = osp_alloc(8 * ((size_t)s->nsph + s->nsph / 8 + 64), sizeof(double));
+    plan->cap_pk = plan->pk ? s->nsph + s->nsph / 8 + 64 : 0;
+    if (!plan->pk) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
   }
-  if (nt > 1 && !nl->pk2) { /* a team's second set of rows (sim.c) */
-    nl->pk2 = osp_alloc(8 * (size_t)nl->cap_pk, sizeof(double));
-    if (!nl->pk2) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
+  if (nt > 1 && !plan->pk2) { /* a team's second set of rows (sim.c) */
+    plan->pk2 = osp_alloc(8 * (size_t)plan->cap_pk, sizeof(double));
+    if (!plan->pk2) return OSP_ERROR(OSP_ENOMEM, "out of memory for the packed rows of %d spheres", s->nsph);
   }
 #endif
-  const pair_ctx c = make_ctx(s, nl);
+  const pair_ctx c = make_ctx(s, plan);
 #pragma omp parallel num_threads(nt) if (nt > 1)
   {
 #ifdef _OPENMP
@@ -458,35 +513,35 @@ int osp_contact_candidates(osp_system *s, osp_neigh *nl, double skin2)
 #else
     const int t = 0, team = 1;
 #endif
-    if (team == nt) scan_thread(&c, nl, t, skin2);
+    if (team == nt) scan_thread(&c, nl, plan, t, skin2);
     else if (t == 0) /* a smaller team than planned: thread 0 scans for all */
-      for (int u = 0; u < nt; u++) scan_thread(&c, nl, u, skin2);
+      for (int u = 0; u < nt; u++) scan_thread(&c, nl, plan, u, skin2);
   }
   int uniform = 1; /* one radius and one mass: the force loop then skips 1 sqrt and 2 divisions */
   for (int i = 1; i < s->nsph && uniform; i++) uniform = s->r[i] == s->r[0] && s->invm[i] == s->invm[0];
-  nl->cuniform = uniform;
-  nl->cskin = skin2;
-  nl->cbuild = nl->builds;
-  nl->nscan++;
+  plan->cuniform = uniform;
+  plan->cskin = skin2;
+  plan->cbuild = nl->builds;
+  plan->nscan++;
   return OSP_OK;
 }
 
 /* The candidates (or their thread plan) were scanned from an older list, or for another system. */
-static int candidates_stale(const osp_system *s, const osp_neigh *nl)
+static int candidates_stale(const osp_system *s, const osp_neigh *nl, const osp_pairplan *plan)
 {
-  return nl->cbuild != nl->builds || nl->xbuild != nl->builds || nl->n != s->nsph;
+  return plan->cbuild != nl->builds || plan->build != nl->builds || nl->n != s->nsph;
 }
 
-int osp_contact_repartition(osp_system *s, osp_neigh *nl)
+int osp_contact_repartition(osp_system *s, const osp_neigh *nl, osp_pairplan *plan)
 {
-  if (candidates_stale(s, nl))
+  if (candidates_stale(s, nl, plan))
     return OSP_ERROR(OSP_EINVAL, "the candidates to deal out again are older than the neighbour "
                                  "list: scan them first (osp_contact_candidates)");
-  const int nt = nl->xnt;
-  if (nt <= 1 || !nl->xdirty) return OSP_OK;
+  const int nt = plan->nt;
+  if (nt <= 1 || !plan->dirty) return OSP_OK;
   /* every candidate in pair order: each thread's own, in thread order */
   size_t total = 0;
-  for (int t = 0; t < nt; t++) total += (size_t)(nl->cn[t] - nl->cx[t]);
+  for (int t = 0; t < nt; t++) total += (size_t)(plan->cn[t] - plan->cx[t]);
   int *gi = osp_alloc(total, sizeof(int)), *gj = osp_alloc(total, sizeof(int));
   if (!gi || !gj) {
     osp_free(&gi);
@@ -495,54 +550,54 @@ int osp_contact_repartition(osp_system *s, osp_neigh *nl)
   }
   size_t m = 0;
   for (int t = 0; t < nt; t++)
-    for (int q = nl->cx[t]; q < nl->cn[t]; q++, m++) {
-      gi[m] = nl->ci[t][q];
-      gj[m] = nl->cj[t][q];
+    for (int q = plan->cx[t]; q < plan->cn[t]; q++, m++) {
+      gi[m] = plan->ci[t][q];
+      gj[m] = plan->cj[t][q];
     }
   /* the ranges for the new speeds (and room: a thread's candidates are among its listed
    * pairs, cross and own, which the plan counts) */
-  if (plan_threads(nl, nt, s)) {
+  if (plan_threads(plan, nl, nt, s)) {
     osp_free(&gi);
     osp_free(&gj);
-    nl->cbuild = -1; /* the old lists are gone: the next force loop refuses them */
+    plan->cbuild = -1; /* the old lists are gone: the next force loop refuses them */
     return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
   }
   /* thread t: the cross pairs (first member below its range, second in it), then its own
    * (first member in its range), each in pair order, as a scan would deal them */
   size_t lo = 0;
   for (int t = 0; t < nt; t++) {
-    const int s0 = nl->xsplit[t], s1 = nl->xsplit[t + 1];
-    int *oi = nl->ci[t], *oj = nl->cj[t], c = 0;
+    const int s0 = plan->split[t], s1 = plan->split[t + 1];
+    int *oi = plan->ci[t], *oj = plan->cj[t], c = 0;
     while (lo < total && gi[lo] < s0) lo++;
     for (size_t q = 0; q < lo; q++)
       if (gj[q] >= s0 && gj[q] < s1) {
         oi[c] = gi[q];
         oj[c++] = gj[q];
       }
-    nl->cx[t] = c;
+    plan->cx[t] = c;
     for (size_t q = lo; q < total && gi[q] < s1; q++) {
       oi[c] = gi[q];
       oj[c++] = gj[q];
     }
-    nl->cn[t] = c;
+    plan->cn[t] = c;
   }
   osp_free(&gi);
   osp_free(&gj);
-  nl->nrepart++;
+  plan->nrepart++;
   return OSP_OK;
 }
 
 /* Thread t's forces: zero its spheres, then its cross and own candidates. */
-static void force_thread(const pair_ctx *c, const osp_neigh *nl, int t)
+static void force_thread(const pair_ctx *c, const osp_pairplan *plan, int t)
 {
-  const int s0 = nl->xsplit[t], s1 = nl->xsplit[t + 1];
+  const int s0 = plan->split[t], s1 = plan->split[t + 1];
   for (int i = s0; i < s1; i++) {
     c->fx[i] = 0.0;
     c->fy[i] = 0.0;
     c->fz[i] = 0.0;
   }
-  const int *oi = nl->ci[t], *oj = nl->cj[t];
-  const int cx = nl->cx[t], cn = nl->cn[t];
+  const int *oi = plan->ci[t], *oj = plan->cj[t];
+  const int cx = plan->cx[t], cn = plan->cn[t];
   for (int q = 0; q < cx; q += OSP_PAIR_BLOCK)
     pair_block(c, oi + q, oj + q, q + OSP_PAIR_BLOCK < cx ? OSP_PAIR_BLOCK : cx - q, 0, s1);
   for (int q = cx; q < cn; q += OSP_PAIR_BLOCK)
@@ -566,12 +621,12 @@ static void pack_rows(const pair_ctx *c, int i0, int i1)
   }
 }
 
-void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team, double *rows)
+void osp_contact_forces_team(osp_system *s, const osp_pairplan *plan, int t, int team, double *rows)
 {
-  const int nt = nl->xnt, n = s->nsph;
-  pair_ctx c = make_ctx(s, nl);
+  const int nt = plan->nt, n = s->nsph;
+  pair_ctx c = make_ctx(s, plan);
 #ifdef __AVX512F__
-  if (osp_contact_packed && nl->cap_pk >= n) c.pk = rows ? rows : nl->pk;
+  if (osp_contact_packed && plan->cap_pk >= n) c.pk = rows ? rows : plan->pk;
 #endif
   if (c.pk && !rows) {
     pack_rows(&c, (int)((long)n * t / team), (int)((long)n * (t + 1) / team));
@@ -579,32 +634,32 @@ void osp_contact_forces_team(osp_system *s, const osp_neigh *nl, int t, int team
 #pragma omp barrier
     }
   }
-  if (team == nt) force_thread(&c, nl, t);
+  if (team == nt) force_thread(&c, plan, t);
   else if (t == 0) /* a team other than the one planned for: thread 0 does every share */
-    for (int u = 0; u < nt; u++) force_thread(&c, nl, u);
+    for (int u = 0; u < nt; u++) force_thread(&c, plan, u);
 }
 
-int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl)
+int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl, const osp_pairplan *plan)
 {
-  if (candidates_stale(s, nl))
+  if (candidates_stale(s, nl, plan))
     return OSP_ERROR(OSP_EINVAL, "the pair loop's candidates are older than the neighbour list: "
                                  "scan them first (osp_contact_candidates)");
-  const int nt = nl->xnt;
+  const int nt = plan->nt;
   if (nt <= 1) {
-    osp_contact_forces_team(s, nl, 0, 1, NULL);
+    osp_contact_forces_team(s, plan, 0, 1, NULL);
     return OSP_OK;
   }
 #pragma omp parallel num_threads(nt)
   {
 #ifdef _OPENMP
-    osp_contact_forces_team(s, nl, omp_get_thread_num(), omp_get_num_threads(), NULL);
+    osp_contact_forces_team(s, plan, omp_get_thread_num(), omp_get_num_threads(), NULL);
 #endif
   }
   return OSP_OK;
 }
 
-int osp_contact_forces(osp_system *s, osp_neigh *nl)
+int osp_contact_forces(osp_system *s, const osp_neigh *nl, osp_pairplan *plan)
 {
-  OSP_TRY(osp_contact_candidates(s, nl, 0.0));
-  return osp_contact_forces_cached(s, nl);
+  OSP_TRY(osp_contact_candidates(s, nl, plan, 0.0));
+  return osp_contact_forces_cached(s, nl, plan);
 }

@@ -60,12 +60,12 @@ static int rebuild(osp_sim *sim)
   }
   TIMER_START(sim, OSP_T_NEIGH);
   OSP_TRY(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, s->nsph));
-  OSP_TRY(osp_contact_candidates(s, sim->nl, sim->skin2));
+  OSP_TRY(osp_contact_candidates(s, sim->nl, sim->plan, sim->skin2));
   mark_positions(s);
   sim->moved = 0.0;
   sim->scan_step = s->step;
   sim->scans++;
-  sim->scan_id = sim->nl->nscan;
+  sim->scan_id = sim->plan->nscan;
   sim->builds_since_sort++;
   TIMER_STOP(sim, OSP_T_NEIGH);
   return OSP_OK;
@@ -86,12 +86,12 @@ static double next_skin2(const osp_sim *sim, double d, long steps)
 static int rescan(osp_sim *sim, double moved)
 {
   TIMER_START(sim, OSP_T_SCAN);
-  OSP_TRY(osp_contact_candidates(sim->sys, sim->nl, sim->skin2));
+  OSP_TRY(osp_contact_candidates(sim->sys, sim->nl, sim->plan, sim->skin2));
   mark_positions(sim->sys);
   sim->moved = moved;
   sim->scan_step = sim->sys->step;
   sim->scans++;
-  sim->scan_id = sim->nl->nscan;
+  sim->scan_id = sim->plan->nscan;
   TIMER_STOP(sim, OSP_T_SCAN);
   return OSP_OK;
 }
@@ -103,7 +103,7 @@ static int sphere_forces(osp_sim *sim)
   osp_system *s = sim->sys;
   TIMER_START(sim, OSP_T_FORCE);
   if (sim->use_ref) osp_contact_forces_ref(s, sim->nl);
-  else OSP_TRY(osp_contact_forces_cached(s, sim->nl));
+  else OSP_TRY(osp_contact_forces_cached(s, sim->nl, sim->plan));
   TIMER_STOP(sim, OSP_T_FORCE);
   TIMER_START(sim, OSP_T_WALL);
   osp_contact_walls(s);
@@ -138,6 +138,7 @@ int osp_sim_create(osp_sim **out, osp_system *sys)
   double rcut = 2.0 * sys->rmax + sys->par.skin;
   int st = osp_cells_plan(&sim->cells, sys->lx, sys->ly, sys->periodic, rcut);
   if (!st) st = osp_neigh_create(&sim->nl, sys->par.skin);
+  if (!st) st = osp_pairplan_create(&sim->plan);
   sim->builds_since_sort = sys->par.sort_every; /* sort at the first build */
   if (!st) st = osp_sim_refresh(sim);
   if (st) {
@@ -168,6 +169,7 @@ void osp_sim_destroy(osp_sim **simp)
   osp_system_destroy(&sim->sys);
   osp_cells_destroy(&sim->cells);
   osp_neigh_destroy(&sim->nl);
+  osp_pairplan_destroy(&sim->plan);
   free(sim);
   *simp = NULL;
 }
@@ -243,7 +245,7 @@ static int imbalanced(const osp_sim *sim, const double *bt, int team)
 {
   double lo = INFINITY, hi = 0.0;
   for (int t = 0; t < team; t++) {
-    const double u = bt[t] / osp_neigh_speed(sim->nl, team, t);
+    const double u = bt[t] / osp_pairplan_speed(sim->plan, team, t);
     lo = u < lo ? u : lo;
     hi = u > hi ? u : hi;
   }
@@ -278,23 +280,23 @@ static void member_init(team_member *m, const team_run *r, int t, int team)
 {
   const osp_sim *sim = r->sim;
   const osp_system *s = sim->sys;
-  const osp_neigh *nl = sim->nl;
+  const osp_pairplan *plan = sim->plan;
   m->t = t;
   m->team = team;
   m->lead = t == 0;
   m->s0 = 0;
   m->s1 = s->nsph;
   if (team > 1) {
-    m->s0 = nl->xsplit[t];
-    m->s1 = nl->xsplit[t + 1];
+    m->s0 = plan->split[t];
+    m->s1 = plan->split[t + 1];
   }
   m->b0 = m->s0 < s->nsph ? s->body[m->s0] : s->nbody;
   m->b1 = m->s1 < s->nsph ? s->body[m->s1] : s->nbody;
   m->rows0 = m->rows1 = NULL;
 #ifdef __AVX512F__
-  if (osp_contact_packed && !sim->use_ref && nl->cap_pk >= s->nsph) {
-    m->rows0 = nl->pk;
-    m->rows1 = team > 1 ? nl->pk2 : NULL;
+  if (osp_contact_packed && !sim->use_ref && plan->cap_pk >= s->nsph) {
+    m->rows0 = plan->pk;
+    m->rows1 = team > 1 ? plan->pk2 : NULL;
   }
 #endif
   m->one_barrier = m->rows1 != NULL;
@@ -354,9 +356,9 @@ static double agree_displacement(team_run *r, team_member *m, double *slot)
 static int must_stop(const team_run *r, const team_member *m, long k, double d2, const double *slot)
 {
   const osp_sim *sim = r->sim;
-  const osp_neigh *nl = sim->nl;
+  const osp_pairplan *plan = sim->plan;
   const double half2 = 0.5 * sim->skin2;
-  const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
+  const int foreign = plan->nscan != sim->scan_id || plan->cbuild != sim->nl->builds;
   const long quiet = r->step0 + k + 1 - sim->scan_step; /* s->step is the lead's to advance */
   const int narrow = quiet >= 4 * OSP_SCAN_STEPS && next_skin2(sim, sqrt(d2), quiet) < 0.5 * sim->skin2;
   const int stale = sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow;
@@ -375,7 +377,7 @@ static void contact_forces(team_run *r, const team_member *m, double *rows)
   {
     TIMER_START(sim, OSP_T_FORCE);
     if (sim->use_ref) osp_contact_forces_ref(s, sim->nl); /* team 1 only */
-    else osp_contact_forces_team(s, sim->nl, m->t, m->team, rows);
+    else osp_contact_forces_team(s, sim->plan, m->t, m->team, rows);
     if (m->lead) TIMER_STOP(sim, OSP_T_FORCE);
   }
   {
@@ -450,24 +452,24 @@ static void run_team(team_run *r, int t, int team)
  * what never changes a result. */
 static void rebalance(osp_sim *sim, int nt)
 {
-  osp_neigh *nl = sim->nl;
-  if (nt < 2 || nl->xnt != nt || !nl->xw || sim->busy_steps < OSP_BALANCE_STEPS) return;
+  osp_pairplan *plan = sim->plan;
+  if (nt < 2 || plan->nt != nt || !plan->speed || sim->busy_steps < OSP_BALANCE_STEPS) return;
   double wsum = 0.0, vsum = 0.0;
   int ok = 1;
   for (int t = 0; t < nt; t++) {
-    wsum += osp_neigh_speed(nl, nt, t); /* what the current split was made with */
+    wsum += osp_pairplan_speed(plan, nt, t); /* what the current split was made with */
     ok &= sim->busy[t] > 0.0;
   }
-  for (int t = 0; ok && t < nt; t++) vsum += osp_neigh_speed(nl, nt, t) / sim->busy[t]; /* share / time */
+  for (int t = 0; ok && t < nt; t++) vsum += osp_pairplan_speed(plan, nt, t) / sim->busy[t]; /* share / time */
   for (int t = 0; ok && t < nt; t++) {
-    const double old = osp_neigh_speed(nl, nt, t) * nt / wsum;
-    const double v = osp_neigh_speed(nl, nt, t) / sim->busy[t] * nt / vsum;
+    const double old = osp_pairplan_speed(plan, nt, t) * nt / wsum;
+    const double v = osp_pairplan_speed(plan, nt, t) / sim->busy[t] * nt / vsum;
     double w = 0.5 * (old + v);
     w = w < 0.5 ? 0.5 : (w > 2.0 ? 2.0 : w);
-    if (fabs(w - old) > 0.02 * old) nl->xdirty = 1;
-    nl->xw[t] = w; /* the later threads' old speeds are not this entry */
+    if (fabs(w - old) > 0.02 * old) plan->dirty = 1;
+    plan->speed[t] = w; /* the later threads' old speeds are not this entry */
   }
-  if (ok) nl->xw_nt = nt;
+  if (ok) plan->speed_nt = nt;
   for (int t = 0; t < nt; t++) sim->busy[t] = 0.0;
   sim->busy_steps = 0;
 }
@@ -479,7 +481,7 @@ int osp_sim_run(osp_sim *sim, long n)
   long done = 0;
   /* a plan made for another thread count (the caller changed it since the last scan):
    * rebuild, so that the run uses the threads it was given */
-  if (!sim->use_ref && sim->nl->xnt != osp_contact_team_size(s->nsph)) {
+  if (!sim->use_ref && sim->plan->nt != osp_contact_team_size(s->nsph)) {
     int st = rebuild(sim);
     if (!st) st = sphere_forces(sim);
     if (st) return st;
@@ -488,9 +490,9 @@ int osp_sim_run(osp_sim *sim, long n)
     TIMER_STOP(sim, OSP_T_REDUCE);
   }
   while (done < n) {
-    const osp_neigh *nl = sim->nl;
+    const osp_pairplan *plan = sim->plan;
     /* the team of the pair loop's current plan; one thread when it is stale or absent */
-    int nt = nl->xnt > 1 && nl->xbuild == nl->builds && !sim->use_ref ? nl->xnt : 1;
+    int nt = plan->nt > 1 && plan->build == sim->nl->builds && !sim->use_ref ? plan->nt : 1;
     if (2 * nt > sim->cap_slot) {
       free(sim->slot);
       free(sim->busy);
@@ -518,13 +520,13 @@ int osp_sim_run(osp_sim *sim, long n)
     if (!r.refresh) break;
     int st;
     if (r.refresh == 2) { /* the new speeds, on the same candidates: nothing else moves */
-      st = osp_contact_repartition(s, sim->nl);
+      st = osp_contact_repartition(s, sim->nl, sim->plan);
       sim->reparts++;
     } else {
       /* a refresh in the middle of step `done`: rescan the candidates, or rebuild the list
        * when the displacements since its build may have reached (skin - skin2)/2 */
       const double d2 = r.d2, d = sqrt(d2);
-      const int foreign = nl->nscan != sim->scan_id || nl->cbuild != nl->builds;
+      const int foreign = plan->nscan != sim->scan_id || plan->cbuild != sim->nl->builds;
       if (d2 == d2 && !foreign) sim->skin2 = next_skin2(sim, d, s->step + 1 - sim->scan_step);
       const double build_lim = 0.5 * (s->par.skin - sim->skin2);
       st = d2 == d2 && !foreign && sim->moved + d <= build_lim ? rescan(sim, sim->moved + d) : rebuild(sim);

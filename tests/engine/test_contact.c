@@ -90,7 +90,7 @@ static void test_fast_vs_reference(void **state)
   double sc = force_scale(s);
   int saved = osp_par_min;
   osp_par_min = 0; /* the threaded path of the fast kernel, however small the test */
-  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
   osp_par_min = saved;
   double d = fmax(max_rel_diff(f[0], s->fx, n, sc),
                   fmax(max_rel_diff(f[1], s->fy, n, sc), max_rel_diff(f[2], s->fz, n, sc)));
@@ -116,13 +116,14 @@ static void test_candidates_exact(void **state)
   osp_sim *sim = dense_trimers(300, 23);
   osp_system *s = sim->sys;
   osp_neigh *nl = sim->nl;
+  osp_pairplan *plan = sim->plan;
   const int n = s->nsph;
   size_t bytes = 3 * (size_t)n * sizeof(double);
   double *f0 = malloc(bytes), *f1 = malloc(bytes);
   osp_contact_packed = 0; /* the reference: gathers from the system's arrays */
-  assert_int_equal(osp_contact_forces(s, nl), OSP_OK); /* skin2 = 0: the overlapping pairs */
+  assert_int_equal(osp_contact_forces(s, nl, plan), OSP_OK); /* skin2 = 0: the overlapping pairs */
   long overlapping = 0;
-  for (int t = 0; t < nl->xnt; t++) overlapping += nl->cn[t] - nl->cx[t]; /* cross pairs are also their owner's */
+  for (int t = 0; t < plan->nt; t++) overlapping += plan->cn[t] - plan->cx[t]; /* cross pairs are also their owner's */
   assert_int_equal(overlapping, osp_contact_count(s, nl));
   assert_true(overlapping > 100);
   memcpy(f0, s->fx, n * sizeof(double));
@@ -149,65 +150,65 @@ static void test_candidates_exact(void **state)
 #else
         if (teams[b] > 1) continue;
 #endif
-        assert_int_equal(osp_contact_candidates(s, nl, skins[a]), OSP_OK);
+        assert_int_equal(osp_contact_candidates(s, nl, plan, skins[a]), OSP_OK);
         long cand = 0;
-        for (int t = 0; t < nl->xnt; t++) cand += nl->cn[t] - nl->cx[t];
+        for (int t = 0; t < plan->nt; t++) cand += plan->cn[t] - plan->cx[t];
         if (skins[a] == nl->skin) assert_int_equal(cand, (long)nl->npairs); /* every listed pair */
         assert_true(cand >= overlapping);
         for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN; /* every entry rewritten */
-        assert_int_equal(osp_contact_forces_cached(s, nl), OSP_OK);
+        assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_OK);
         memcpy(f1, s->fx, n * sizeof(double));
         memcpy(f1 + n, s->fy, n * sizeof(double));
         memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
         if (memcmp(f0, f1, bytes))
           fail_msg("skin2 = %g skin, %d threads, packed %d: forces differ from the overlapping "
                    "pairs' alone", skins[a] / nl->skin, teams[b], packed);
-        if (teams[b] > 1 && nl->xnt == teams[b]) {
+        if (teams[b] > 1 && plan->nt == teams[b]) {
           /* unequal thread speeds (the simulation measures them): the split follows them, the
            * forces do not change */
-          for (int t = 0; t < nl->xnt; t++) nl->xw[t] = t == 0 ? 3.0 : 1.0;
-          nl->xw_nt = nl->xnt;
-          nl->xdirty = 1;
-          assert_int_equal(osp_contact_candidates(s, nl, skins[a]), OSP_OK);
-          const int n0 = nl->xsplit[1], n1 = nl->xsplit[2] - nl->xsplit[1];
+          for (int t = 0; t < plan->nt; t++) plan->speed[t] = t == 0 ? 3.0 : 1.0;
+          plan->speed_nt = plan->nt;
+          plan->dirty = 1;
+          assert_int_equal(osp_contact_candidates(s, nl, plan, skins[a]), OSP_OK);
+          const int n0 = plan->split[1], n1 = plan->split[2] - plan->split[1];
           if (!(n0 > 2 * n1 && n0 < 4 * n1))
             fail_msg("%d threads, speeds 3:1:..: %d and %d spheres on the first two", teams[b], n0, n1);
           for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN;
-          assert_int_equal(osp_contact_forces_cached(s, nl), OSP_OK);
+          assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_OK);
           memcpy(f1, s->fx, n * sizeof(double));
           memcpy(f1 + n, s->fy, n * sizeof(double));
           memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
           if (memcmp(f0, f1, bytes)) fail_msg("%d threads, unequal split: the forces changed", teams[b]);
           /* the same candidates dealt out again (no rescan) for the last thread fast now */
-          const int nt = nl->xnt;
+          const int nt = plan->nt;
           long before = 0, after = 0;
-          for (int t = 0; t < nt; t++) before += nl->cn[t] - nl->cx[t];
-          const long repart0 = nl->nrepart;
-          for (int t = 0; t < nt; t++) nl->xw[t] = t == nt - 1 ? 3.0 : 1.0;
-          nl->xdirty = 1;
-          assert_int_equal(osp_contact_repartition(s, nl), OSP_OK);
-          assert_true(nl->nrepart == repart0 + 1);
-          const int m0 = nl->xsplit[1], ml = nl->xsplit[nt] - nl->xsplit[nt - 1];
+          for (int t = 0; t < nt; t++) before += plan->cn[t] - plan->cx[t];
+          const long repart0 = plan->nrepart;
+          for (int t = 0; t < nt; t++) plan->speed[t] = t == nt - 1 ? 3.0 : 1.0;
+          plan->dirty = 1;
+          assert_int_equal(osp_contact_repartition(s, nl, plan), OSP_OK);
+          assert_true(plan->nrepart == repart0 + 1);
+          const int m0 = plan->split[1], ml = plan->split[nt] - plan->split[nt - 1];
           if (!(ml > 2 * m0)) fail_msg("%d threads, speeds ..:1:3: %d and %d spheres on the first and last", nt, m0, ml);
           for (int t = 0; t < nt; t++) {
-            after += nl->cn[t] - nl->cx[t];
-            const int s0 = nl->xsplit[t], s1 = nl->xsplit[t + 1];
-            for (int q = 0; q < nl->cn[t]; q++) {
-              const int ci = nl->ci[t][q], cj = nl->cj[t][q];
-              const int ok = q < nl->cx[t] ? ci < s0 && cj >= s0 && cj < s1 : ci >= s0 && ci < s1;
+            after += plan->cn[t] - plan->cx[t];
+            const int s0 = plan->split[t], s1 = plan->split[t + 1];
+            for (int q = 0; q < plan->cn[t]; q++) {
+              const int ci = plan->ci[t][q], cj = plan->cj[t][q];
+              const int ok = q < plan->cx[t] ? ci < s0 && cj >= s0 && cj < s1 : ci >= s0 && ci < s1;
               if (!ok) fail_msg("thread %d of %d, candidate %d (%d, %d) outside its range [%d, %d)", t, nt, q, ci, cj, s0, s1);
-              if (q > 0 && q != nl->cx[t] && ci < nl->ci[t][q - 1]) fail_msg("thread %d: candidates out of pair order", t);
+              if (q > 0 && q != plan->cx[t] && ci < plan->ci[t][q - 1]) fail_msg("thread %d: candidates out of pair order", t);
             }
           }
           assert_true(after == before); /* the same pairs */
           for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN;
-          assert_int_equal(osp_contact_forces_cached(s, nl), OSP_OK);
+          assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_OK);
           memcpy(f1, s->fx, n * sizeof(double));
           memcpy(f1 + n, s->fy, n * sizeof(double));
           memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
           if (memcmp(f0, f1, bytes)) fail_msg("%d threads, candidates dealt out again: the forces changed", nt);
-          for (int t = 0; t < nl->xnt; t++) nl->xw[t] = 1.0;
-          nl->xdirty = 1;
+          for (int t = 0; t < plan->nt; t++) plan->speed[t] = 1.0;
+          plan->dirty = 1;
         }
         osp_par_min = saved;
       }
@@ -217,10 +218,10 @@ static void test_candidates_exact(void **state)
 #endif
   /* a rebuilt list: the old candidates are refused, not used */
   assert_int_equal(osp_neigh_build(nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  assert_int_equal(osp_contact_forces_cached(s, nl), OSP_EINVAL);
-  assert_int_equal(osp_contact_repartition(s, nl), OSP_EINVAL);
-  assert_int_equal(osp_contact_candidates(s, nl, -1.0), OSP_EINVAL);
-  assert_int_equal(osp_contact_candidates(s, nl, 2.0 * nl->skin), OSP_EINVAL);
+  assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_EINVAL);
+  assert_int_equal(osp_contact_repartition(s, nl, plan), OSP_EINVAL);
+  assert_int_equal(osp_contact_candidates(s, nl, plan, -1.0), OSP_EINVAL);
+  assert_int_equal(osp_contact_candidates(s, nl, plan, 2.0 * nl->skin), OSP_EINVAL);
   free(f0);
   free(f1);
   osp_sim_destroy(&sim);
@@ -240,13 +241,13 @@ static int within(const osp_system *s, int i, int j, double extra)
 static void check_candidates(const osp_sim *sim, int step)
 {
   const osp_system *s = sim->sys;
-  const osp_neigh *nl = sim->nl;
+  const osp_pairplan *plan = sim->plan;
   long brute = 0, cand = 0;
   for (int i = 0; i < s->nsph; i++)
     for (int j = i + 1; j < s->nsph; j++)
       if (s->body[i] != s->body[j]) brute += within(s, i, j, 0.0);
-  for (int t = 0; t < nl->xnt; t++)
-    for (int q = nl->cx[t]; q < nl->cn[t]; q++) cand += within(s, nl->ci[t][q], nl->cj[t][q], 0.0);
+  for (int t = 0; t < plan->nt; t++)
+    for (int q = plan->cx[t]; q < plan->cn[t]; q++) cand += within(s, plan->ci[t][q], plan->cj[t][q], 0.0);
   if (cand != brute) fail_msg("step %d: %ld overlapping pairs, %ld of them candidates", step, brute, cand);
 }
 
@@ -263,7 +264,7 @@ static void test_candidates_trajectory(void **state)
   const double skin2_0 = sim->skin2;
   for (int step = 0; step < 600; step++) {
     if (step == 300) { /* a scan behind the simulation's back (skin2 = 0): it must notice */
-      assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
+      assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
       builds0--; /* the rebuild it causes is not one of the two kinds counted below */
     }
     if (osp_sim_run(sim, 1)) fail_msg("%s", osp_error_message());
@@ -293,15 +294,15 @@ static void test_thread_count_change(void **state)
   osp_par_min = 0;
   omp_set_num_threads(2);
   osp_sim *a = dense_trimers(150, 31), *b = dense_trimers(150, 31);
-  assert_int_equal(a->nl->xnt, 2);
+  assert_int_equal(a->plan->nt, 2);
   omp_set_num_threads(1);
   osp_sim *c = dense_trimers(150, 31);
   assert_int_equal(osp_sim_run(a, 20), OSP_OK); /* planned for 2, run on 1 */
-  assert_int_equal(a->nl->xnt, 1);
+  assert_int_equal(a->plan->nt, 1);
   assert_int_equal(osp_sim_run(c, 20), OSP_OK); /* 1 throughout */
   omp_set_num_threads(2);
   assert_int_equal(osp_sim_run(b, 20), OSP_OK); /* 2 throughout */
-  assert_int_equal(b->nl->xnt, 2);
+  assert_int_equal(b->plan->nt, 2);
   /* the same physics: 1 and 2 threads agree to the bit; the rebuild at the change may reorder
    * the spheres, so compare the bodies, which keep their order between Morton sorts */
   assert_int_equal(memcmp(b->sys->X, c->sys->X, (size_t)b->sys->nbody * sizeof(double)), 0);
@@ -343,7 +344,7 @@ static void test_memory_order(void **state)
   osp_system *s = sim->sys;
   int n = s->nsph;
   double *f0 = malloc(3 * n * sizeof(double)), *f1 = malloc(3 * n * sizeof(double));
-  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
   forces_by_id(s, f0);
   double sc = force_scale(s);
   /* a random permutation of the bodies */
@@ -358,14 +359,14 @@ static void test_memory_order(void **state)
   }
   assert_int_equal(osp_system_permute(s, perm), OSP_OK);
   assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
   forces_by_id(s, f1);
   double d = max_rel_diff(f0, f1, 3 * n, sc);
   if (d > 1e-12) fail_msg("forces changed by %.3g after a permutation", d);
   /* a Morton re-sort */
   assert_int_equal(osp_morton_sort(s, sim->cells), OSP_OK);
   assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  assert_int_equal(osp_contact_forces(s, sim->nl), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
   forces_by_id(s, f1);
   d = max_rel_diff(f0, f1, 3 * n, sc);
   if (d > 1e-12) fail_msg("forces changed by %.3g after a Morton sort", d);

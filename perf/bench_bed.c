@@ -206,7 +206,7 @@ int bench_bed_create(osp_sim **out, const bench_template *t, int particles, cons
   double tc = osp_hertz_contact_time(0.5 * s->mass[0], 0.5 * s->rmax, s->hertz.E_star, 1.0);
   s->dt = par.dt > 0 ? par.dt : tc / 50.0;
   osp_sim *sim = NULL;
-  st = osp_sim_create(&sim, s);
+  st = osp_sim_create(&sim, s, NULL);
   if (st) {
     osp_system_destroy(&s);
     return st;

@@ -201,7 +201,7 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
   }
   s->dt = dt;
   osp_sim *sim = NULL;
-  int st = osp_sim_create(&sim, s);
+  int st = osp_sim_create(&sim, s, NULL);
   if (st) {
     osp_system_destroy(&s);
     return st;

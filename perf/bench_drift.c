@@ -131,7 +131,7 @@ static int bed_sim(const bed *bd, const osp_params *par, double dt, osp_sim **si
     s->Lb1[b] = p[10], s->Lb2[b] = p[11], s->Lb3[b] = p[12];
   }
   s->dt = dt;
-  int st = osp_sim_create(sim, s);
+  int st = osp_sim_create(sim, s, NULL);
   if (st) osp_system_destroy(&s);
   return st;
 }
@@ -463,7 +463,7 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
   const double dt = tc / par.dt_frac, mgd = m * par.g * sh.d_bounding;
   s->dt = dt;
   osp_sim *sim = NULL;
-  if ((st = osp_sim_create(&sim, s)) != OSP_OK) {
+  if ((st = osp_sim_create(&sim, s, NULL)) != OSP_OK) {
     osp_system_destroy(&s);
     return st;
   }

@@ -97,7 +97,7 @@ static void k_scan(void *p)
 static void k_force(void *p)
 {
   step_ctx *c = p;
-  keep_status(c, osp_contact_forces_cached(c->sim->sys, c->sim->nl, c->sim->plan));
+  keep_status(c, osp_contact_forces_cached(c->sim->sys, c->sim->nl, c->sim->plan, &c->sim->exec));
 }
 
 static void k_force_ref(void *p)
@@ -131,13 +131,13 @@ static void k_reduce_kick(void *p)
 {
   step_ctx *c = p;
   c->sign = -c->sign;
-  osp_rigid_reduce_kick(c->sim->sys, c->sign * 0.5 * c->sim->sys->dt);
+  osp_rigid_reduce_kick(c->sim->sys, &c->sim->exec, c->sign * 0.5 * c->sim->sys->dt);
 }
 
 static void k_update(void *p)
 {
   step_ctx *c = p;
-  osp_system_update_spheres(c->sim->sys);
+  osp_system_update_spheres(c->sim->sys, &c->sim->exec);
 }
 
 static void k_walls(void *p)
@@ -149,7 +149,7 @@ static void k_walls(void *p)
 static void k_reduce(void *p)
 {
   step_ctx *c = p;
-  osp_rigid_reduce(c->sim->sys);
+  osp_rigid_reduce(c->sim->sys, &c->sim->exec);
 }
 
 static void k_phi(void *p)

@@ -2,14 +2,16 @@
  *
  * Two flavours of the pair loop: osp_contact_forces (over the "candidate" pairs found from the
  * half list and kept, split by thread, in an osp_pairplan; `omp simd` vectorised, threaded;
- * see contact.c) and
- * osp_contact_forces_ref (plain scalar, the readable reference the tests hold the fast one to).
+ * see contact.c) and osp_contact_forces_ref (plain scalar, the readable reference the tests
+ * hold the fast one to).  The fast loop's variant (packed rows or gathers) is an execution
+ * setting (exec.h).
  * Both *overwrite* fx, fy, fz with the pair forces; osp_contact_walls then adds the floor (or
  * cylinder) forces. */
 #ifndef OSPACK_CONTACT_H
 #define OSPACK_CONTACT_H
 
 #include "ospack/cells.h"
+#include "ospack/exec.h"
 #include "ospack/system.h"
 
 /** The fast pair loop's plan over one neighbour list (contact.c): the threads' ranges of
@@ -73,19 +75,19 @@ int osp_contact_team_size(int n);
 int osp_contact_candidates(osp_system *sys, const osp_neigh *nl, osp_pairplan *plan, double skin2);
 
 /** Fast pair forces over the plan's candidates (vectorised, threaded, the same result on any
- *  number of threads).  OSP_EINVAL when nl was rebuilt since they were scanned. */
-int osp_contact_forces_cached(osp_system *sys, const osp_neigh *nl, const osp_pairplan *plan);
+ *  number of threads; ex->contact_packed chooses the packed rows or the gathers on AVX-512).
+ *  OSP_EINVAL when nl was rebuilt since they were scanned. */
+int osp_contact_forces_cached(osp_system *sys, const osp_neigh *nl, const osp_pairplan *plan,
+                              const osp_exec *ex);
 
 /** The share of thread t of a team of `team` threads that runs this together (sim.c): the
  *  forces of the spheres [plan->split[t], plan->split[t+1]) (the ranges begin at body
  *  boundaries), or all of them on thread 0 when the team is not the one planned for.
  *  rows: the packed rows the sphere update of this step wrote (plan->pk or plan->pk2), or
- *  NULL: then the loop packs plan->pk itself from the arrays. */
-void osp_contact_forces_team(osp_system *sys, const osp_pairplan *plan, int t, int team, double *rows);
-
-/** 1 (default): on AVX-512 the fast loop reads one packed cache line per sphere instead of
- *  gathering from eight arrays; 0: the `omp simd` gathers (the tests compare the two). */
-extern int osp_contact_packed;
+ *  NULL: then the loop packs plan->pk itself from the arrays (both only with
+ *  ex->contact_packed on AVX-512; else the loop gathers from the arrays). */
+void osp_contact_forces_team(osp_system *sys, const osp_pairplan *plan, const osp_exec *ex, int t,
+                             int team, double *rows);
 
 /** Deal the plan's candidates out to the threads again for the speeds in plan->speed, when
  *  they changed (plan->dirty): the same pairs in the same pair order, so the forces stay the
@@ -94,7 +96,7 @@ extern int osp_contact_packed;
 int osp_contact_repartition(osp_system *sys, const osp_neigh *nl, osp_pairplan *plan);
 
 /** Fast pair forces from the list alone: the candidates with skin2 = 0, then their forces. */
-int osp_contact_forces(osp_system *sys, const osp_neigh *nl, osp_pairplan *plan);
+int osp_contact_forces(osp_system *sys, const osp_neigh *nl, osp_pairplan *plan, const osp_exec *ex);
 
 /** Reference pair forces (same physics, scalar, with branches). */
 void osp_contact_forces_ref(osp_system *sys, const osp_neigh *nl);

@@ -22,6 +22,7 @@
 
 #include "ospack/cells.h"
 #include "ospack/contact.h"
+#include "ospack/exec.h"
 #include "ospack/system.h"
 
 #include <stdio.h>
@@ -58,6 +59,7 @@ typedef struct osp_sim {
   osp_cells *cells;      //!< owned
   osp_neigh *nl;         //!< owned
   osp_pairplan *plan;    //!< owned: the pair loop's thread plan, candidates and packed rows over nl
+  osp_exec exec;         //!< execution settings, as given at creation (kernel variants, balance looks)
   int use_ref;           //!< 1: reference force kernel
   int builds_since_sort; //!< neighbour builds since the last Morton sort
   double skin2;          //!< skin of the candidate pairs [m] (of the current scan)
@@ -69,20 +71,15 @@ typedef struct osp_sim {
   int cap_slot;          //!< entries of each half of slot (twice the threads)
   double *busy;          //!< [cap_slot] each team thread's time at work (barrier waits excluded) since the last rebalance [s]
   long busy_steps;       //!< team steps those times cover
-  long repart_every;     //!< team steps between looks at the threads' balance (osp_sim_repart_every)
-  double repart_tol;     //!< a look finding one thread slower per share than another by more than this (osp_sim_repart_tol) deals the candidates out again (osp_contact_repartition)
-  long reparts;          //!< runs that stopped for that
+  long reparts;          //!< runs that stopped to deal the candidates out again (exec.repart_every, repart_tol)
   double timer[OSP_T_COUNT];  //!< accumulated seconds
   long calls[OSP_T_COUNT];    //!< timer calls
 } osp_sim;
 
-/** Defaults of repart_every and repart_tol for the simulations created after they are set
- *  (100 steps, 0.05; the tests look at the balance more often). */
-extern long osp_sim_repart_every;
-extern double osp_sim_repart_tol;
-
-/** Take ownership of sys, plan the grid, build the list and compute the first forces. */
-int osp_sim_create(osp_sim **sim, osp_system *sys);
+/** Take ownership of sys, plan the grid, build the list and compute the first forces, with the
+ *  execution settings ex (copied; NULL: osp_exec_defaults).  OSP_EINVAL for settings out of
+ *  range (then the caller keeps sys, as on every failure). */
+int osp_sim_create(osp_sim **sim, osp_system *sys, const osp_exec *ex);
 
 void osp_sim_destroy(osp_sim **sim);
 

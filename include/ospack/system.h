@@ -14,6 +14,7 @@
 #ifndef OSPACK_SYSTEM_H
 #define OSPACK_SYSTEM_H
 
+#include "ospack/exec.h"
 #include "ospack/hertz.h"
 #include "ospack/shape.h"
 
@@ -83,7 +84,7 @@ int osp_system_create(osp_system **sys, const osp_shape *shape, int nbody, doubl
 void osp_system_destroy(osp_system **sys);
 
 /** Recompute sphere positions and velocities from the body poses (see rigid.h). */
-void osp_system_update_spheres(osp_system *sys);
+void osp_system_update_spheres(osp_system *sys, const osp_exec *ex);
 
 /** Total kinetic energy (translation + rotation) [J], summed in body order. */
 double osp_system_kinetic_energy(const osp_system *sys);

@@ -23,7 +23,8 @@
  * sphere sit in one 64-byte row (one cache line; written by the sphere update in a step, or
  * packed here when the loop is called on its own), and eight pairs at a time load 16 rows and
  * transpose them in registers (24 shuffles per 8 x 8 block) instead of gathering 128 doubles
- * (the gathers were ~3/4 of the loop's time), prefetching the rows 32 candidates ahead.  Both
+ * (the gathers were ~3/4 of the loop's time), prefetching the rows 32 candidates ahead
+ * (unless osp_exec.contact_packed is 0: then the gathers run on AVX-512 too).  Both
  * forms do the same operations in the same order, so they agree bit for bit
  * (tests/test_contact.c): the build forbids the compiler's own contraction
  * (-ffp-contract=off), and the fused multiply-adds are written out, _mm512_fmadd_pd in the
@@ -79,8 +80,6 @@ typedef struct pair_ctx {
   int uniform;         //!< every sphere has the same radius and mass: kn and m* are kn0, ms0
   double kn0, ms0;
 } pair_ctx;
-
-int osp_contact_packed = 1;
 
 static pair_ctx make_ctx(osp_system *s, const osp_pairplan *plan)
 {
@@ -621,12 +620,15 @@ static void pack_rows(const pair_ctx *c, int i0, int i1)
   }
 }
 
-void osp_contact_forces_team(osp_system *s, const osp_pairplan *plan, int t, int team, double *rows)
+void osp_contact_forces_team(osp_system *s, const osp_pairplan *plan, const osp_exec *ex, int t,
+                             int team, double *rows)
 {
   const int nt = plan->nt, n = s->nsph;
   pair_ctx c = make_ctx(s, plan);
 #ifdef __AVX512F__
-  if (osp_contact_packed && plan->cap_pk >= n) c.pk = rows ? rows : plan->pk;
+  if (ex->contact_packed && plan->cap_pk >= n) c.pk = rows ? rows : plan->pk;
+#else
+  (void)ex;
 #endif
   if (c.pk && !rows) {
     pack_rows(&c, (int)((long)n * t / team), (int)((long)n * (t + 1) / team));
@@ -639,27 +641,28 @@ void osp_contact_forces_team(osp_system *s, const osp_pairplan *plan, int t, int
     for (int u = 0; u < nt; u++) force_thread(&c, plan, u);
 }
 
-int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl, const osp_pairplan *plan)
+int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl, const osp_pairplan *plan,
+                              const osp_exec *ex)
 {
   if (candidates_stale(s, nl, plan))
     return OSP_ERROR(OSP_EINVAL, "the pair loop's candidates are older than the neighbour list: "
                                  "scan them first (osp_contact_candidates)");
   const int nt = plan->nt;
   if (nt <= 1) {
-    osp_contact_forces_team(s, plan, 0, 1, NULL);
+    osp_contact_forces_team(s, plan, ex, 0, 1, NULL);
     return OSP_OK;
   }
 #pragma omp parallel num_threads(nt)
   {
 #ifdef _OPENMP
-    osp_contact_forces_team(s, plan, omp_get_thread_num(), omp_get_num_threads(), NULL);
+    osp_contact_forces_team(s, plan, ex, omp_get_thread_num(), omp_get_num_threads(), NULL);
 #endif
   }
   return OSP_OK;
 }
 
-int osp_contact_forces(osp_system *s, const osp_neigh *nl, osp_pairplan *plan)
+int osp_contact_forces(osp_system *s, const osp_neigh *nl, osp_pairplan *plan, const osp_exec *ex)
 {
   OSP_TRY(osp_contact_candidates(s, nl, plan, 0.0));
-  return osp_contact_forces_cached(s, nl, plan);
+  return osp_contact_forces_cached(s, nl, plan, ex);
 }

@@ -203,8 +203,6 @@ void osp_rigid_kick_drift(osp_system *s, double h, double dt)
   OVER_RANGES(s, s->nbody, osp_rigid_kick_drift_range(s, h, dt, lo, hi));
 }
 
-int osp_rigid_simd = 1;
-
 /* spheres ahead whose lines the AVX-512 sphere update prefetches (clamped to its range) */
 #ifndef OSP_UPDATE_PREFETCH
 #define OSP_UPDATE_PREFETCH 64
@@ -345,10 +343,13 @@ static double update_spheres_avx512(osp_system *s, int b0, int b1, double *restr
 }
 #endif
 
-double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *restrict rows, double h)
+double osp_system_update_spheres_range(osp_system *s, const osp_exec *exec, int b0, int b1,
+                                       double *restrict rows, double h)
 {
 #ifdef __AVX512F__
-  if (osp_rigid_simd) return update_spheres_avx512(s, b0, b1, rows, h);
+  if (exec->rigid_simd) return update_spheres_avx512(s, b0, b1, rows, h);
+#else
+  (void)exec;
 #endif
   /* restrict locals: through s-> every store to x[i] could alias every array, and GCC then
    * reloads them all for each sphere */
@@ -430,22 +431,22 @@ double osp_system_update_spheres_range(osp_system *s, int b0, int b1, double *re
 #define OSP_FUSE_CHUNK 512
 #endif
 
-double osp_rigid_kick_drift_update_range(osp_system *s, double h, double dt, int b0, int b1,
-                                         double *restrict rows, double hp)
+double osp_rigid_kick_drift_update_range(osp_system *s, const osp_exec *ex, double h, double dt,
+                                         int b0, int b1, double *restrict rows, double hp)
 {
   double m = 0.0;
   for (int c0 = b0; c0 < b1; c0 += OSP_FUSE_CHUNK) {
     const int c1 = c0 + OSP_FUSE_CHUNK < b1 ? c0 + OSP_FUSE_CHUNK : b1;
     osp_rigid_kick_drift_range(s, h, dt, c0, c1);
-    const double r = osp_system_update_spheres_range(s, c0, c1, rows, hp);
+    const double r = osp_system_update_spheres_range(s, ex, c0, c1, rows, hp);
     m = m != m ? m : (r > m || r != r ? r : m); /* the largest, NaN once any is */
   }
   return m;
 }
 
-void osp_system_update_spheres(osp_system *s)
+void osp_system_update_spheres(osp_system *s, const osp_exec *ex)
 {
-  OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, lo, hi, NULL, 0.0));
+  OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, ex, lo, hi, NULL, 0.0));
 }
 
 /* Body force and torque (+ gravity) of bodies [b0, b1), on restrict locals (through s-> every
@@ -568,29 +569,31 @@ static int sums_avx512(osp_system *s, int b0, int b1)
 }
 #endif
 
-static void reduce_range(osp_system *s, double h, int b0, int b1, int kick)
+static void reduce_range(osp_system *s, const osp_exec *ex, double h, int b0, int b1, int kick)
 {
 #ifdef __AVX512F__
-  if (osp_rigid_simd) sums_range(s, sums_avx512(s, b0, b1), b1);
+  if (ex->rigid_simd) sums_range(s, sums_avx512(s, b0, b1), b1);
   else
+#else
+  (void)ex;
 #endif
     sums_range(s, b0, b1);
   if (kick) kick_range(s, h, b0, b1);
 }
 
-void osp_rigid_reduce(osp_system *s)
+void osp_rigid_reduce(osp_system *s, const osp_exec *ex)
 {
-  OVER_RANGES(s, s->nbody, reduce_range(s, 0.0, lo, hi, 0));
+  OVER_RANGES(s, s->nbody, reduce_range(s, ex, 0.0, lo, hi, 0));
 }
 
-void osp_rigid_reduce_kick_range(osp_system *s, double h, int b0, int b1)
+void osp_rigid_reduce_kick_range(osp_system *s, const osp_exec *ex, double h, int b0, int b1)
 {
-  reduce_range(s, h, b0, b1, 1);
+  reduce_range(s, ex, h, b0, b1, 1);
 }
 
-void osp_rigid_reduce_kick(osp_system *s, double h)
+void osp_rigid_reduce_kick(osp_system *s, const osp_exec *ex, double h)
 {
-  OVER_RANGES(s, s->nbody, osp_rigid_reduce_kick_range(s, h, lo, hi));
+  OVER_RANGES(s, s->nbody, osp_rigid_reduce_kick_range(s, ex, h, lo, hi));
 }
 
 void osp_rigid_angmom_space(const osp_system *s, int b, double L[3])

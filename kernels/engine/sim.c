@@ -103,7 +103,7 @@ static int sphere_forces(osp_sim *sim)
   osp_system *s = sim->sys;
   TIMER_START(sim, OSP_T_FORCE);
   if (sim->use_ref) osp_contact_forces_ref(s, sim->nl);
-  else OSP_TRY(osp_contact_forces_cached(s, sim->nl, sim->plan));
+  else OSP_TRY(osp_contact_forces_cached(s, sim->nl, sim->plan, &sim->exec));
   TIMER_STOP(sim, OSP_T_FORCE);
   TIMER_START(sim, OSP_T_WALL);
   osp_contact_walls(s);
@@ -113,28 +113,30 @@ static int sphere_forces(osp_sim *sim)
 
 int osp_sim_refresh(osp_sim *sim)
 {
-  osp_system_update_spheres(sim->sys);
+  osp_system_update_spheres(sim->sys, &sim->exec);
   OSP_TRY(rebuild(sim));
   OSP_TRY(sphere_forces(sim));
   TIMER_START(sim, OSP_T_REDUCE);
-  osp_rigid_reduce(sim->sys);
+  osp_rigid_reduce(sim->sys, &sim->exec);
   TIMER_STOP(sim, OSP_T_REDUCE);
   return OSP_OK;
 }
 
-long osp_sim_repart_every = 100;
-double osp_sim_repart_tol = 0.05;
-
-int osp_sim_create(osp_sim **out, osp_system *sys)
+int osp_sim_create(osp_sim **out, osp_system *sys, const osp_exec *ex)
 {
   *out = NULL;
+  osp_exec exec;
+  if (ex) exec = *ex;
+  else osp_exec_defaults(&exec);
+  if (!(exec.repart_every > 0) || !(exec.repart_tol >= 0.0))
+    return OSP_ERROR(OSP_EINVAL, "execution settings out of range: repart_every %ld (must be > 0), "
+                                 "repart_tol %g (must be >= 0)", exec.repart_every, exec.repart_tol);
   osp_sim *sim = calloc(1, sizeof *sim);
   if (!sim) return OSP_ERROR(OSP_ENOMEM, "out of memory for the simulation");
   sim->sys = sys;
+  sim->exec = exec;
   if (!(sys->par.skin > 0)) sys->par.skin = 0.2 * sys->rmax;
   sim->skin2 = OSP_SKIN2_FRAC * sys->par.skin;
-  sim->repart_every = osp_sim_repart_every > 0 ? osp_sim_repart_every : 100;
-  sim->repart_tol = osp_sim_repart_tol >= 0.0 ? osp_sim_repart_tol : 0.05;
   double rcut = 2.0 * sys->rmax + sys->par.skin;
   int st = osp_cells_plan(&sim->cells, sys->lx, sys->ly, sys->periodic, rcut);
   if (!st) st = osp_neigh_create(&sim->nl, sys->par.skin);
@@ -239,7 +241,7 @@ typedef struct team_run {
 } team_run;
 
 /* Whether the busy times bt of a team of `team` (each thread's since the last rebalance)
- * differ per share of the work by more than sim->repart_tol, a share being the speed the
+ * differ per share of the work by more than sim->exec.repart_tol, a share being the speed the
  * current split was made with. */
 static int imbalanced(const osp_sim *sim, const double *bt, int team)
 {
@@ -249,7 +251,7 @@ static int imbalanced(const osp_sim *sim, const double *bt, int team)
     lo = u < lo ? u : lo;
     hi = u > hi ? u : hi;
   }
-  return lo > 0.0 && hi > (1.0 + sim->repart_tol) * lo;
+  return lo > 0.0 && hi > (1.0 + sim->exec.repart_tol) * lo;
 }
 
 /* Steps on thread t of a team of `team` threads (team 1: one thread, no OpenMP construct at
@@ -294,7 +296,7 @@ static void member_init(team_member *m, const team_run *r, int t, int team)
   m->b1 = m->s1 < s->nsph ? s->body[m->s1] : s->nbody;
   m->rows0 = m->rows1 = NULL;
 #ifdef __AVX512F__
-  if (osp_contact_packed && !sim->use_ref && plan->cap_pk >= s->nsph) {
+  if (sim->exec.contact_packed && !sim->use_ref && plan->cap_pk >= s->nsph) {
     m->rows0 = plan->pk;
     m->rows1 = team > 1 ? plan->pk2 : NULL;
   }
@@ -326,7 +328,7 @@ static void move_bodies(team_run *r, const team_member *m, double *rows, double 
   osp_system *s = sim->sys;
   const double dt = s->dt, half = 0.5 * s->dt;
   TIMER_START(sim, OSP_T_DRIFT);
-  slot[m->t] = osp_rigid_kick_drift_update_range(s, half, dt, m->b0, m->b1, rows, half);
+  slot[m->t] = osp_rigid_kick_drift_update_range(s, &sim->exec, half, dt, m->b0, m->b1, rows, half);
   if (m->lead) TIMER_STOP(sim, OSP_T_DRIFT);
 }
 
@@ -364,7 +366,8 @@ static int must_stop(const team_run *r, const team_member *m, long k, double d2,
   const int stale = sqrt(d2) > half2 || !(d2 == d2) || foreign || narrow;
   if (stale) return 1;
   const int team = m->team;
-  const int repart = team > 1 && r->n - k > sim->repart_every && (k + 1) % sim->repart_every == 0 &&
+  const long every = sim->exec.repart_every;
+  const int repart = team > 1 && r->n - k > every && (k + 1) % every == 0 &&
                      imbalanced(sim, slot + 2 * team, team);
   return repart ? 2 : 0;
 }
@@ -377,7 +380,7 @@ static void contact_forces(team_run *r, const team_member *m, double *rows)
   {
     TIMER_START(sim, OSP_T_FORCE);
     if (sim->use_ref) osp_contact_forces_ref(s, sim->nl); /* team 1 only */
-    else osp_contact_forces_team(s, sim->plan, m->t, m->team, rows);
+    else osp_contact_forces_team(s, sim->plan, &sim->exec, m->t, m->team, rows);
     if (m->lead) TIMER_STOP(sim, OSP_T_FORCE);
   }
   {
@@ -394,7 +397,7 @@ static void reduce_kick(team_run *r, team_member *m)
   osp_sim *sim = r->sim;
   osp_system *s = sim->sys;
   TIMER_START(sim, OSP_T_REDUCE);
-  osp_rigid_reduce_kick_range(s, 0.5 * s->dt, m->b0, m->b1);
+  osp_rigid_reduce_kick_range(s, &sim->exec, 0.5 * s->dt, m->b0, m->b1);
   if (m->team > 1 && !m->one_barrier) member_wait(m, r);
   if (m->lead) TIMER_STOP(sim, OSP_T_REDUCE);
 }
@@ -486,7 +489,7 @@ int osp_sim_run(osp_sim *sim, long n)
     if (!st) st = sphere_forces(sim);
     if (st) return st;
     TIMER_START(sim, OSP_T_REDUCE);
-    osp_rigid_reduce(s);
+    osp_rigid_reduce(s, &sim->exec);
     TIMER_STOP(sim, OSP_T_REDUCE);
   }
   while (done < n) {
@@ -540,7 +543,7 @@ int osp_sim_run(osp_sim *sim, long n)
     OSP_TRY(sphere_forces(sim));
     {
       TIMER_START(sim, OSP_T_REDUCE);
-      osp_rigid_reduce_kick(s, half);
+      osp_rigid_reduce_kick(s, &sim->exec, half);
       TIMER_STOP(sim, OSP_T_REDUCE);
     }
     s->step++;

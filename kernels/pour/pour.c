@@ -45,6 +45,7 @@ void osp_pour_defaults(osp_pour_config *c)
   c->fire_every = 5;
   c->fire_tc_frac = 10.0;
   c->dt_adapt = 0;
+  osp_exec_defaults(&c->exec);
 }
 
 static double bed_height(const osp_system *s)
@@ -337,7 +338,7 @@ static int pour_setup(pour_run *p, const osp_params *par_in)
   adapt_init(&p->adapt_state, s, s->mass[0], par->dt_frac, dt_cap);
   if (cfg->on_start) OSP_TRY(cfg->on_start(cfg->on_start_ctx, s));
   p->pe_init = potential_energy(s);
-  OSP_TRY(osp_sim_create(&p->sim, s));
+  OSP_TRY(osp_sim_create(&p->sim, s, &cfg->exec));
   p->t_fall = par->g > 0 ? sqrt(2.0 * (p->ztop - p->bed_top) / par->g) : 0.0;
   const double mgd = p->m * par->g * p->d;
   p->ke_thr = cfg->ke_threshold * mgd;
@@ -395,7 +396,7 @@ static int pour_next_layer(pour_run *p, double t, double pe)
   OSP_TRY(insert_layer(p->s, p->shape, p->cfg, layer_end(p->n, p->layers, p->layer - 1),
                        layer_end(p->n, p->layers, p->layer), &p->rng, &p->bed_top, &p->ztop,
                        &p->stretch));
-  OSP_TRY(osp_sim_create(&p->sim, p->s));
+  OSP_TRY(osp_sim_create(&p->sim, p->s, &p->cfg->exec));
   p->pe_init += potential_energy(p->s) - pe;
   p->t_layer = t;
   p->t_fall = p->par.g > 0 ? sqrt(2.0 * (p->ztop - p->bed_top) / p->par.g) : 0.0;

@@ -50,7 +50,7 @@ static osp_sim *dense_system(const char *shape, int n, double lx, double ly, dou
   }
   s->dt = 1e-7;
   osp_sim *sim;
-  if (osp_sim_create(&sim, s)) fail_msg("%s", osp_error_message());
+  if (osp_sim_create(&sim, s, NULL)) fail_msg("%s", osp_error_message());
   return sim;
 }
 
@@ -90,7 +90,7 @@ static void test_fast_vs_reference(void **state)
   double sc = force_scale(s);
   int saved = osp_par_min;
   osp_par_min = 0; /* the threaded path of the fast kernel, however small the test */
-  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
   osp_par_min = saved;
   double d = fmax(max_rel_diff(f[0], s->fx, n, sc),
                   fmax(max_rel_diff(f[1], s->fy, n, sc), max_rel_diff(f[2], s->fz, n, sc)));
@@ -120,8 +120,9 @@ static void test_candidates_exact(void **state)
   const int n = s->nsph;
   size_t bytes = 3 * (size_t)n * sizeof(double);
   double *f0 = malloc(bytes), *f1 = malloc(bytes);
-  osp_contact_packed = 0; /* the reference: gathers from the system's arrays */
-  assert_int_equal(osp_contact_forces(s, nl, plan), OSP_OK); /* skin2 = 0: the overlapping pairs */
+  osp_exec ex = sim->exec;
+  ex.contact_packed = 0; /* the reference: gathers from the system's arrays */
+  assert_int_equal(osp_contact_forces(s, nl, plan, &ex), OSP_OK); /* skin2 = 0: the overlapping pairs */
   long overlapping = 0;
   for (int t = 0; t < plan->nt; t++) overlapping += plan->cn[t] - plan->cx[t]; /* cross pairs are also their owner's */
   assert_int_equal(overlapping, osp_contact_count(s, nl));
@@ -143,7 +144,7 @@ static void test_candidates_exact(void **state)
   for (int packed = 0; packed < 2; packed++)
     for (unsigned a = 0; a < sizeof skins / sizeof skins[0]; a++)
       for (unsigned b = 0; b < sizeof teams / sizeof teams[0]; b++) {
-        osp_contact_packed = packed;
+        ex.contact_packed = packed;
 #ifdef _OPENMP
         omp_set_num_threads(teams[b]);
         osp_par_min = 0;
@@ -156,7 +157,7 @@ static void test_candidates_exact(void **state)
         if (skins[a] == nl->skin) assert_int_equal(cand, (long)nl->npairs); /* every listed pair */
         assert_true(cand >= overlapping);
         for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN; /* every entry rewritten */
-        assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_OK);
+        assert_int_equal(osp_contact_forces_cached(s, nl, plan, &ex), OSP_OK);
         memcpy(f1, s->fx, n * sizeof(double));
         memcpy(f1 + n, s->fy, n * sizeof(double));
         memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
@@ -174,7 +175,7 @@ static void test_candidates_exact(void **state)
           if (!(n0 > 2 * n1 && n0 < 4 * n1))
             fail_msg("%d threads, speeds 3:1:..: %d and %d spheres on the first two", teams[b], n0, n1);
           for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN;
-          assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_OK);
+          assert_int_equal(osp_contact_forces_cached(s, nl, plan, &ex), OSP_OK);
           memcpy(f1, s->fx, n * sizeof(double));
           memcpy(f1 + n, s->fy, n * sizeof(double));
           memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
@@ -202,7 +203,7 @@ static void test_candidates_exact(void **state)
           }
           assert_true(after == before); /* the same pairs */
           for (int i = 0; i < n; i++) s->fx[i] = s->fy[i] = s->fz[i] = NAN;
-          assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_OK);
+          assert_int_equal(osp_contact_forces_cached(s, nl, plan, &ex), OSP_OK);
           memcpy(f1, s->fx, n * sizeof(double));
           memcpy(f1 + n, s->fy, n * sizeof(double));
           memcpy(f1 + 2 * n, s->fz, n * sizeof(double));
@@ -212,13 +213,12 @@ static void test_candidates_exact(void **state)
         }
         osp_par_min = saved;
       }
-  osp_contact_packed = 1;
 #ifdef _OPENMP
   omp_set_num_threads(threads0);
 #endif
   /* a rebuilt list: the old candidates are refused, not used */
   assert_int_equal(osp_neigh_build(nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  assert_int_equal(osp_contact_forces_cached(s, nl, plan), OSP_EINVAL);
+  assert_int_equal(osp_contact_forces_cached(s, nl, plan, &ex), OSP_EINVAL);
   assert_int_equal(osp_contact_repartition(s, nl, plan), OSP_EINVAL);
   assert_int_equal(osp_contact_candidates(s, nl, plan, -1.0), OSP_EINVAL);
   assert_int_equal(osp_contact_candidates(s, nl, plan, 2.0 * nl->skin), OSP_EINVAL);
@@ -264,7 +264,7 @@ static void test_candidates_trajectory(void **state)
   const double skin2_0 = sim->skin2;
   for (int step = 0; step < 600; step++) {
     if (step == 300) { /* a scan behind the simulation's back (skin2 = 0): it must notice */
-      assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
+      assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
       builds0--; /* the rebuild it causes is not one of the two kinds counted below */
     }
     if (osp_sim_run(sim, 1)) fail_msg("%s", osp_error_message());
@@ -325,6 +325,28 @@ static void test_thread_count_change(void **state)
 #endif
 }
 
+/* Execution settings out of range are refused at creation, and the caller keeps its system. */
+static void test_exec_out_of_range(void **state)
+{
+  (void)state;
+  osp_sim *sim = dense_trimers(50, 3);
+  osp_system *s = osp_sim_release(&sim);
+  osp_exec ex;
+  osp_exec_defaults(&ex);
+  ex.repart_every = 0;
+  assert_int_equal(osp_sim_create(&sim, s, &ex), OSP_EINVAL);
+  assert_null(sim);
+  osp_exec_defaults(&ex);
+  ex.repart_tol = NAN;
+  assert_int_equal(osp_sim_create(&sim, s, &ex), OSP_EINVAL);
+  osp_exec_defaults(&ex);
+  ex.contact_packed = 0;
+  assert_int_equal(osp_sim_create(&sim, s, &ex), OSP_OK);
+  assert_true(sim->exec.contact_packed == 0 && sim->exec.repart_every == 100); /* a copy */
+  assert_int_equal(osp_sim_run(sim, 10), OSP_OK);
+  osp_sim_destroy(&sim);
+}
+
 /* Forces per original (body id, sphere-in-body) after an arbitrary reordering. */
 static void forces_by_id(const osp_system *s, double *out)
 {
@@ -344,7 +366,7 @@ static void test_memory_order(void **state)
   osp_system *s = sim->sys;
   int n = s->nsph;
   double *f0 = malloc(3 * n * sizeof(double)), *f1 = malloc(3 * n * sizeof(double));
-  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
   forces_by_id(s, f0);
   double sc = force_scale(s);
   /* a random permutation of the bodies */
@@ -359,14 +381,14 @@ static void test_memory_order(void **state)
   }
   assert_int_equal(osp_system_permute(s, perm), OSP_OK);
   assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
   forces_by_id(s, f1);
   double d = max_rel_diff(f0, f1, 3 * n, sc);
   if (d > 1e-12) fail_msg("forces changed by %.3g after a permutation", d);
   /* a Morton re-sort */
   assert_int_equal(osp_morton_sort(s, sim->cells), OSP_OK);
   assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
-  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan), OSP_OK);
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
   forces_by_id(s, f1);
   d = max_rel_diff(f0, f1, 3 * n, sc);
   if (d > 1e-12) fail_msg("forces changed by %.3g after a Morton sort", d);
@@ -451,6 +473,7 @@ int main(void)
       cmocka_unit_test(test_candidates_exact),
       cmocka_unit_test(test_candidates_trajectory),
       cmocka_unit_test(test_thread_count_change),
+      cmocka_unit_test(test_exec_out_of_range),
       cmocka_unit_test(test_neighbour_list_brute_force),
       cmocka_unit_test(test_morton_key),
   };

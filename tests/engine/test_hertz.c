@@ -94,7 +94,7 @@ static void collide_at(double e_req, double v, double dt_frac, double phase, dou
   *tc_theory = osp_hertz_contact_time(0.5 * m, 1e-3, s->hertz.E_star, 2 * v);
   s->dt = *tc_theory / dt_frac;
   osp_sim *sim;
-  assert_int_equal(osp_sim_create(&sim, s), OSP_OK);
+  assert_int_equal(osp_sim_create(&sim, s, NULL), OSP_OK);
   long in = -1, out = -1;
   for (long k = 0; k < 100000 && out < 0; k++) {
     osp_sim_run(sim, 1);
@@ -159,7 +159,7 @@ static void test_floor_bounce(void **state)
   double tc = osp_hertz_contact_time(s->mass[0], 2e-3, s->hertz.E_star, 1.0);
   s->dt = tc / 200;
   osp_sim *sim;
-  assert_int_equal(osp_sim_create(&sim, s), OSP_OK);
+  assert_int_equal(osp_sim_create(&sim, s, NULL), OSP_OK);
   osp_sim_run(sim, 2000);
   assert_rel(s->VZ[0], 0.5, 3e-3, "sphere-floor restitution");
   osp_sim_destroy(&sim);
@@ -189,7 +189,9 @@ static void test_floor_every_sphere(void **state)
     s->Z[b] = s->bound_r * (0.3 + 0.04 * b); /* from well inside the bounding radius to above it */
     s->VZ[b] = -0.01 * b;
   }
-  osp_system_update_spheres(s);
+  osp_exec ex;
+  osp_exec_defaults(&ex);
+  osp_system_update_spheres(s, &ex);
   for (int i = 0; i < s->nsph; i++) s->fx[i] = s->fy[i] = s->fz[i] = 0.0;
   osp_contact_walls(s);
   int touching = 0;

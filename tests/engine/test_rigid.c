@@ -48,7 +48,7 @@ static void test_torque_free_top(void **state)
   /* dt: 1/2000 of a rotation period at the fastest rate */
   s->dt = 2 * 3.14159265358979323846 / 40.0 / 2000.0;
   osp_sim *sim;
-  assert_int_equal(osp_sim_create(&sim, s), OSP_OK);
+  assert_int_equal(osp_sim_create(&sim, s, NULL), OSP_OK);
   double e0 = osp_system_kinetic_energy(s), L0[3];
   osp_rigid_angmom_space(s, 0, L0);
   double L0n = sqrt(L0[0] * L0[0] + L0[1] * L0[1] + L0[2] * L0[2]);
@@ -88,7 +88,7 @@ static void test_free_fall(void **state)
   s->Lb3[0] = s->I3[0] * 10.0; /* spinning while it falls must not matter */
   s->dt = 1e-5;
   osp_sim *sim;
-  assert_int_equal(osp_sim_create(&sim, s), OSP_OK);
+  assert_int_equal(osp_sim_create(&sim, s, NULL), OSP_OK);
   long n = 12000; /* t = 0.12 s: z = 0.1 + 0.036 - 0.0706 > radius, no contact */
   assert_int_equal(osp_sim_run(sim, n), OSP_OK);
   double t = n * s->dt;
@@ -128,6 +128,8 @@ static void test_sphere_update_paths(void **state)
     }
     osp_params par;
     osp_params_defaults(&par);
+    osp_exec ex; /* ex.rigid_simd: the AVX-512 (1) or scalar (0) paths */
+    osp_exec_defaults(&ex);
     const int nb = 157; /* blocks of 8 spheres across many bodies, prefetches clamped at the end */
     const double L = 0.02;
     osp_system *s;
@@ -171,14 +173,14 @@ static void test_sphere_update_paths(void **state)
       s->TZ[b] = 1e-6 * (lcg(&st) - 0.5);
     }
     { /* the prediction moves every sphere velocity, and h = 0 leaves the body velocities */
-      osp_rigid_simd = 0;
-      osp_system_update_spheres_range(s, 0, nb, NULL, 0.0);
+      ex.rigid_simd = 0;
+      osp_system_update_spheres_range(s, &ex, 0, nb, NULL, 0.0);
       double *v0 = osp_alloc((size_t)n, sizeof(double));
       memcpy(v0, s->vx, (size_t)n * sizeof(double));
-      osp_system_update_spheres_range(s, 0, nb, NULL, h);
+      osp_system_update_spheres_range(s, &ex, 0, nb, NULL, h);
       for (int i = 0; i < n; i++) assert_true(s->vx[i] != v0[i]);
       osp_free(&v0);
-      osp_rigid_simd = 1;
+      ex.rigid_simd = 1;
     }
     double *rows[2] = {osp_alloc(8 * (size_t)n, sizeof(double)), osp_alloc(8 * (size_t)n, sizeof(double))};
     double *out[2][6];
@@ -189,14 +191,14 @@ static void test_sphere_update_paths(void **state)
       const int b0 = ranges[g][0], b1 = ranges[g][1];
       double m[2];
       for (int p = 0; p < 2; p++) {
-        osp_rigid_simd = p;
+        ex.rigid_simd = p;
         for (int i = 0; i < n; i++) s->x[i] = s->y[i] = s->z[i] = s->vx[i] = s->vy[i] = s->vz[i] = -1.0;
         for (size_t k = 0; k < 8 * (size_t)n; k++) rows[p][k] = -1.0;
-        m[p] = osp_system_update_spheres_range(s, b0, b1, rows[p], h);
+        m[p] = osp_system_update_spheres_range(s, &ex, b0, b1, rows[p], h);
         double *src[6] = {s->x, s->y, s->z, s->vx, s->vy, s->vz};
         for (int k = 0; k < 6; k++) memcpy(out[p][k], src[k], (size_t)n * sizeof(double));
       }
-      osp_rigid_simd = 1;
+      ex.rigid_simd = 1;
       assert_true(m[0] > 0.0 && m[0] < 1e-4); /* minimum image: (L/2)^2 = 1e-4 at most */
       assert_memory_equal(&m[0], &m[1], sizeof m[0]);
       for (int k = 0; k < 6; k++) assert_memory_equal(out[0][k], out[1][k], (size_t)n * sizeof(double));
@@ -221,15 +223,15 @@ static void test_sphere_update_paths(void **state)
         double *dst[9] = {s->FX, s->FY, s->FZ, s->TX, s->TY, s->TZ, s->VX, s->Lb1, s->Lb3};
         double keep[9][160]; /* nb bodies */
         for (int k = 0; k < 9; k++) memcpy(keep[k], dst[k], (size_t)nb * sizeof(double));
-        osp_rigid_simd = p;
-        osp_rigid_reduce_kick_range(s, 1e-3, ranges[g][0], ranges[g][1]);
+        ex.rigid_simd = p;
+        osp_rigid_reduce_kick_range(s, &ex, 1e-3, ranges[g][0], ranges[g][1]);
         for (int k = 0; k < 9; k++) {
           bo[p][k] = malloc((size_t)nb * sizeof(double));
           memcpy(bo[p][k], dst[k], (size_t)nb * sizeof(double));
           memcpy(dst[k], keep[k], (size_t)nb * sizeof(double)); /* undo for the other path */
         }
       }
-      osp_rigid_simd = 1;
+      ex.rigid_simd = 1;
       for (int k = 0; k < 9; k++) {
         assert_memory_equal(bo[0][k], bo[1][k], (size_t)nb * sizeof(double));
         free(bo[0][k]);
@@ -237,7 +239,7 @@ static void test_sphere_update_paths(void **state)
       }
     }
     /* the sums themselves against a direct sum (gravity included) */
-    osp_rigid_reduce(s);
+    osp_rigid_reduce(s, &ex);
     for (int b = 0; b < nb; b++) {
       double fz = 0, tx = 0;
       for (int i = s->first[b]; i < s->first[b] + s->count[b]; i++) {
@@ -249,11 +251,11 @@ static void test_sphere_update_paths(void **state)
     }
     s->Z[11] = NAN;
     for (int p = 0; p < 2; p++) {
-      osp_rigid_simd = p;
-      assert_true(isnan(osp_system_update_spheres_range(s, 8, 16, NULL, 0.0)));
-      assert_false(isnan(osp_system_update_spheres_range(s, 12, 16, NULL, 0.0)));
+      ex.rigid_simd = p;
+      assert_true(isnan(osp_system_update_spheres_range(s, &ex, 8, 16, NULL, 0.0)));
+      assert_false(isnan(osp_system_update_spheres_range(s, &ex, 12, 16, NULL, 0.0)));
     }
-    osp_rigid_simd = 1;
+    ex.rigid_simd = 1;
     for (int p = 0; p < 2; p++) {
       osp_free(&rows[p]);
       for (int k = 0; k < 6; k++) osp_free(&out[p][k]);
@@ -271,6 +273,8 @@ static void test_fused_body_pass(void **state)
   osp_shape sh = asymmetric();
   osp_params par;
   osp_params_defaults(&par);
+  osp_exec ex;
+  osp_exec_defaults(&ex);
   const int nb = 1300;
   const double L = 0.2;
   osp_system *s[2];
@@ -319,8 +323,8 @@ static void test_fused_body_pass(void **state)
   for (int g = 0; g < 3; g++) {
     const int b0 = ranges[g][0], b1 = ranges[g][1];
     osp_rigid_kick_drift_range(s[0], h, dt, b0, b1);
-    const double m0 = osp_system_update_spheres_range(s[0], b0, b1, rows[0], h);
-    const double m1 = osp_rigid_kick_drift_update_range(s[1], h, dt, b0, b1, rows[1], h);
+    const double m0 = osp_system_update_spheres_range(s[0], &ex, b0, b1, rows[0], h);
+    const double m1 = osp_rigid_kick_drift_update_range(s[1], &ex, h, dt, b0, b1, rows[1], h);
     assert_memory_equal(&m0, &m1, sizeof m0);
     const double *a[] = {s[0]->X, s[0]->Y, s[0]->Z, s[0]->VX, s[0]->q0, s[0]->q3, s[0]->Lb1, s[0]->Lb3};
     const double *c[] = {s[1]->X, s[1]->Y, s[1]->Z, s[1]->VX, s[1]->q0, s[1]->q3, s[1]->Lb1, s[1]->Lb3};

@@ -54,7 +54,7 @@ static double restitution(int floor, double e, double frac, double phase)
     s->VX[1] = -0.5 * V_DESIGN;
   }
   osp_sim *sim;
-  assert_int_equal(osp_sim_create(&sim, s), OSP_OK);
+  assert_int_equal(osp_sim_create(&sim, s, NULL), OSP_OK);
   int in = 0, out = 0;
   for (long k = 0; k < 100000 && !out; k++) {
     assert_int_equal(osp_sim_run(sim, 1), OSP_OK);

@@ -162,19 +162,16 @@ static void test_deterministic_across_threads(void **state)
    * the team's one barrier a step (two sets of rows) must survive; then again with the
    * balance looked at every 7 steps and any difference dealing the candidates out anew */
   const int teams[3] = {2, 3, 5};
-  const long every0 = osp_sim_repart_every;
-  const double tol0 = osp_sim_repart_tol;
   long reparts = 0;
   for (int pass = 0; pass < 2; pass++)
     for (int k = 0; k < 3; k++) {
+      osp_pour_config cp = c;
       if (pass) {
-        osp_sim_repart_every = 7;
-        osp_sim_repart_tol = 0.0;
+        cp.exec.repart_every = 7;
+        cp.exec.repart_tol = 0.0;
       }
       omp_set_num_threads(teams[k]);
-      st = osp_pour_run(&sh, &par, &c, &r2, &k2);
-      osp_sim_repart_every = every0;
-      osp_sim_repart_tol = tol0;
+      st = osp_pour_run(&sh, &par, &cp, &r2, &k2);
       if (st && st != OSP_EFAILED) fail_msg("pour failed on %d threads: %s", teams[k], osp_error_message());
       assert_true(k1 && k2);
       char what[64];

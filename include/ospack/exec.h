@@ -1,0 +1,22 @@
+/** \file exec.h  Execution settings of a simulation: which variant of a kernel runs, and how
+ *  often the step loop looks at the balance of its threads.
+ *
+ * A simulation gets them at creation (osp_sim_create; a pour passes osp_pour_config.exec) and
+ * hands them to the kernels that have variants (contact.h, rigid.h).  None of them changes a
+ * result: the variants of a kernel agree bit for bit (the tests compare them), and the thread
+ * split only changes which thread computes what. */
+#ifndef OSPACK_EXEC_H
+#define OSPACK_EXEC_H
+
+typedef struct osp_exec {
+  int contact_packed; //!< 1: on AVX-512 the fast pair loop reads one packed 64-byte row per sphere; 0: the `omp simd` gathers from eight arrays
+  int rigid_simd;     //!< 1: on AVX-512 the sphere update and the body sums run 8 lanes per instruction; 0: the scalar loops
+  long repart_every;  //!< team steps between looks at the threads' balance (> 0)
+  double repart_tol;  //!< a look that finds one thread slower per share than another by more than this fraction (>= 0) deals the candidates out again (osp_contact_repartition)
+} osp_exec;
+
+/** The defaults: packed rows, SIMD sphere update and body sums, a look at the balance every
+ *  100 team steps with a tolerance of 0.05 (the tests look more often). */
+void osp_exec_defaults(osp_exec *ex);
+
+#endif

@@ -432,49 +432,103 @@ static void static_contacts(const osp_system *s, const osp_neigh *nl, double *w_
   *deepest = dp;
 }
 
-int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
+/* What the steps of one approach run share: the pour, its stop rule, the state of the stepping
+ * and the totals over the windows. */
+typedef struct approach_run {
+  const bench_approach_config *c;
+  FILE *out, *csv;
+  osp_shape sh;
+  osp_params par;     //!< at the pour's stiffness and c->dt_frac
+  osp_pour_config pc; //!< the default pour (stop rule, insertion)
+  double stiffness;   //!< E scale of the default pour for the trimer
+  double box, ztop;   //!< box side, column top [m]
+  osp_system *s;
+  osp_sim *sim;
+  double m, v_design, Es; //!< body mass [kg], free-fall speed [m/s], E* [Pa]
+  double tc, dt, mgd;     //!< t_c(v_design), the fixed dt [s]; m g d [J]
+  double *ksum;           //!< [nbody] contact stiffness sums (static_contacts)
+  speeds sp;              //!< impact speeds of the current window
+  double t_check;         //!< simulated time between checks of the stop rule [s]
+  double t_fall;          //!< free-fall time from the column top [s]
+  double ke_thr;          //!< kinetic energy per particle under which it settles [J]
+  long per_window;        //!< checks per table row
+  double g_add;           //!< what gravity adds to two approach speeds over three chunks [m/s]
+  double t;               //!< simulated time [s]
+  long checks;            //!< checks done
+  double bound;           //!< bound on the next chunk's approach speeds [m/s]
+  int settled, stop;
+  double fixed_steps, w_all, v_all;
+  double adapt[BENCH_DRIFT_MAX], adapt_v[BENCH_DRIFT_MAX], adapt_c[BENCH_DRIFT_MAX];
+  long above_all, impacts_all, beyond;
+  double beyond_worst, dt_min, dt_max;
+  double t_wall; //!< wall time of the stepping [s]
+} approach_run;
+
+/* The default pour of the trimer: its stiffness, the insertion and the time step of pour.c. */
+static int approach_setup(approach_run *A)
 {
-  bench_print_config(out, "bench approach", bench_threads());
+  const bench_approach_config *c = A->c;
   osp_preset_args a;
   osp_preset_defaults(&a);
-  osp_shape sh;
-  OSP_TRY(osp_shape_preset(&sh, "trimer", &a));
-  osp_params par;
-  osp_params_defaults(&par);
-  osp_pour_config pc;
-  osp_pour_defaults(&pc);
+  OSP_TRY(osp_shape_preset(&A->sh, "trimer", &a));
+  osp_params_defaults(&A->par);
+  osp_pour_defaults(&A->pc);
   /* the stiffness the default pour chooses for the trimer: the rule's floor (pour.h) */
-  const double stiffness = pc.stiffness > 0 ? pc.stiffness : pc.stiffness_min;
-  par.E *= stiffness;
-  par.dt_frac = c->dt_frac;
-  /* the insertion and the time step of pour.c */
-  const double box = pc.box_d * sh.d_volume;
+  A->stiffness = A->pc.stiffness > 0 ? A->pc.stiffness : A->pc.stiffness_min;
+  A->par.E *= A->stiffness;
+  A->par.dt_frac = c->dt_frac;
+  A->box = A->pc.box_d * A->sh.d_volume;
   osp_system *s = NULL;
-  OSP_TRY(osp_system_create(&s, &sh, c->particles, box, box, &par));
-  double ztop = 0.0;
-  int st =
-      osp_insert_column(s, sh.volume, s->bound_r + 2.0 * s->rmax, pc.phi_column, c->seed, &ztop);
+  OSP_TRY(osp_system_create(&s, &A->sh, c->particles, A->box, A->box, &A->par));
+  int st = osp_insert_column(s, A->sh.volume, s->bound_r + 2.0 * s->rmax, A->pc.phi_column, c->seed,
+                             &A->ztop);
   if (st) {
     osp_system_destroy(&s);
     return st;
   }
-  const double m = s->mass[0], v_design = sqrt(2.0 * par.g * ztop), Es = s->hertz.E_star;
-  const double tc = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, v_design);
-  const double dt = tc / par.dt_frac, mgd = m * par.g * sh.d_bounding;
-  s->dt = dt;
+  A->m = s->mass[0];
+  A->v_design = sqrt(2.0 * A->par.g * A->ztop);
+  A->Es = s->hertz.E_star;
+  A->tc = osp_hertz_contact_time(0.5 * A->m, 0.5 * s->rmax, A->Es, A->v_design);
+  A->dt = A->tc / A->par.dt_frac;
+  A->mgd = A->m * A->par.g * A->sh.d_bounding;
+  s->dt = A->dt;
   osp_sim *sim = NULL;
   if ((st = osp_sim_create(&sim, s)) != OSP_OK) {
     osp_system_destroy(&s);
     return st;
   }
-  double *ksum = malloc((size_t)s->nbody * sizeof *ksum);
-  speeds sp = {0};
-  if (!ksum) st = OSP_ERROR(OSP_ENOMEM, "out of memory");
+  A->s = s;
+  A->sim = sim;
+  return OSP_OK;
+}
+
+/* The pour's stop rule: every check_every steps of the fixed dt (the same simulated time with
+ * a re-chosen dt), settled when t > t_fall and KE per particle < ke_threshold m g d, else at
+ * t >= t_max; table rows every whole number of checks nearest `window`.  The causal bound on
+ * the approach speeds of the next chunk: twice the fastest sphere at a look, plus what gravity
+ * adds to both over three chunks. */
+static void approach_stop_rule(approach_run *A)
+{
+  const bench_approach_config *c = A->c;
+  A->t_check = A->pc.check_every * A->dt;
+  A->t_fall = sqrt(2.0 * A->ztop / A->par.g);
+  A->ke_thr = A->pc.ke_threshold * A->mgd;
+  A->per_window = lround(fmax(1.0, c->window / A->t_check));
+  A->g_add = 2.0 * A->par.g * 3.0 * c->every * A->dt;
+  A->bound = A->g_add;
+  A->dt_min = INFINITY;
+}
+
+static void approach_header(const approach_run *A)
+{
+  const bench_approach_config *c = A->c;
+  FILE *out = A->out;
   fprintf(out,
           "  pour: %d trimers, box %.1f mm, E x %g, column top %.1f mm, v_design %.3f m/s, "
           "t_c %.4g us, dt = t_c / %g = %.4g us; impacts looked for every %d steps\n\n",
-          c->particles, 1e3 * box, stiffness, 1e3 * ztop, v_design, 1e6 * tc, par.dt_frac,
-          1e6 * dt, c->every);
+          c->particles, 1e3 * A->box, A->stiffness, 1e3 * A->ztop, A->v_design, 1e6 * A->tc,
+          A->par.dt_frac, 1e6 * A->dt, c->every);
   static const char *const head[2][14] = {
       {"t [s]", "impacts", "v_max", "v_99", "v_50", "v>vdes", "2|v|max", "KE/mgd", "contacts",
        "deepest", "w_1 dt", "w_bnd dt", "tc(vmax)", "pi/w_bnd"},
@@ -483,140 +537,194 @@ int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
     fprintf(out, "  %6s %7s %7s %7s %7s %7s %7s %9s %8s %8s %7s %8s %9s %9s\n", head[h][0],
             head[h][1], head[h][2], head[h][3], head[h][4], head[h][5], head[h][6], head[h][7],
             head[h][8], head[h][9], head[h][10], head[h][11], head[h][12], head[h][13]);
-  if (csv)
-    fprintf(csv, "t_s,impacts,v_max,v_99,v_50,above_v_design,twice_max_sphere_speed,ke_per_mgd,"
-                 "contacts,deepest_over_r,omega_single,omega_bound,tc_vmax_s,dt_s\n");
-  /* the pour's stop rule: every check_every steps of the fixed dt (the same simulated time with
-   * a re-chosen dt), settled when t > t_fall and KE per particle < ke_threshold m g d, else at
-   * t >= t_max; table rows every whole number of checks nearest `window` */
-  const double t_check = pc.check_every * dt, t_fall = sqrt(2.0 * ztop / par.g);
-  const double ke_thr = pc.ke_threshold * mgd;
-  const long per_window = lround(fmax(1.0, c->window / t_check));
-  double fixed_steps = 0.0, w_all = 0.0, v_all = 0.0, t = 0.0;
-  double adapt[BENCH_DRIFT_MAX] = {0}, adapt_v[BENCH_DRIFT_MAX] = {0},
-         adapt_c[BENCH_DRIFT_MAX] = {0};
-  long above_all = 0, impacts_all = 0, beyond = 0, checks = 0;
-  /* a causal bound on the approach speeds of the next chunk: twice the fastest sphere at a look,
-   * plus what gravity adds to both over three chunks */
-  const double g_add = 2.0 * par.g * 3.0 * c->every * dt;
-  double bound = g_add, beyond_worst = 0.0, dt_min = INFINITY, dt_max = 0.0;
-  int settled = 0, stop = 0;
+  if (A->csv)
+    fprintf(A->csv, "t_s,impacts,v_max,v_99,v_50,above_v_design,twice_max_sphere_speed,ke_per_mgd,"
+                    "contacts,deepest_over_r,omega_single,omega_bound,tc_vmax_s,dt_s\n");
+}
+
+/* One chunk of `every` steps (with the fixed dt, no further than the next check), the look at
+ * the impacts within the next chunk, and the bound on its approach speeds (*wbound: the
+ * window's largest); with `adaptive` the next chunk's dt is t_c(bound) / dt_frac. */
+static int approach_chunk(approach_run *A, double *wbound)
+{
+  const bench_approach_config *c = A->c;
+  osp_system *s = A->s;
+  speeds *sp = &A->sp;
+  long k = c->every;
+  if (!c->adaptive) { /* the fixed dt: exactly check_every steps per check */
+    long left = (A->checks + 1) * (long)A->pc.check_every - (long)s->step;
+    k = left < k ? left : k;
+  }
+  const double h = s->dt;
+  int st = osp_sim_run(A->sim, k);
+  A->t += k * h;
+  long before = sp->n;
+  if (!st) st = look(s, A->sim->nl, c->every * h, sp);
+  /* the chunk just run, had dt been re-chosen at the look before it */
+  const double tcb = osp_hertz_contact_time(0.5 * A->m, 0.5 * s->rmax, A->Es, A->bound);
+  for (int f = 0; f < c->nfrac; f++)
+    A->adapt_c[f] += k * h / (tcb / c->fracs[f]);
+  for (long i = before; i < sp->n; i++)
+    if (sp->v[i] > A->bound) {
+      A->beyond++;
+      A->beyond_worst = fmax(A->beyond_worst, sp->v[i] / A->bound);
+    }
+  double vs = 0.0;
+  for (int i = 0; i < s->nsph; i++)
+    vs = fmax(vs, s->vx[i] * s->vx[i] + s->vy[i] * s->vy[i] + s->vz[i] * s->vz[i]);
+  A->bound = 2.0 * sqrt(vs) + A->g_add;
+  *wbound = fmax(*wbound, A->bound);
+  if (c->adaptive) { /* the next chunk at t_c(bound) / frac */
+    s->dt = osp_hertz_contact_time(0.5 * A->m, 0.5 * s->rmax, A->Es, A->bound) / A->par.dt_frac;
+    A->dt_min = fmin(A->dt_min, s->dt);
+    A->dt_max = fmax(A->dt_max, s->dt);
+  }
+  return st;
+}
+
+/* The chunks up to the next check, then the check: the overlaps, and the stop rule. */
+static int approach_check(approach_run *A, double *wbound)
+{
+  const double t_end = (A->checks + 1) * A->t_check;
+  int st = OSP_OK;
+  while (A->t < t_end * (1.0 - 1e-12) && !st)
+    st = approach_chunk(A, wbound);
+  A->checks++;
+  if (!st) st = osp_sim_check(A->sim, A->pc.max_overlap);
+  if (st) return st;
+  double kep = osp_system_kinetic_energy(A->s) / A->s->nbody;
+  if (A->t > A->t_fall && kep < A->ke_thr) A->settled = A->stop = 1;
+  if (A->t >= A->c->t_max) A->stop = 1;
+  return OSP_OK;
+}
+
+/* The row of the window that began at w0: its impacts, and the contacts at its end; then the
+ * steps of this window at a dt re-chosen from its own (hindsight) largest approach speed,
+ * alone and capped by its stiffest static oscillation, for each resolution. */
+static void approach_row(approach_run *A, double w0, double wbound)
+{
+  const bench_approach_config *c = A->c;
+  const osp_system *s = A->s;
+  const double m = A->m, mgd = A->mgd, dt = A->dt, t = A->t;
+  speeds *sp = &A->sp;
+  if (sp->n > 0)
+    qsort(sp->v, (size_t)sp->n, sizeof *sp->v, cmp_double); /* no impacts yet: no array */
+  double vmax = sp->n ? sp->v[sp->n - 1] : 0.0,
+         v99 = sp->n ? sp->v[(long)(0.99 * (sp->n - 1))] : 0.0;
+  double v50 = sp->n ? sp->v[(sp->n - 1) / 2] : 0.0;
+  long above = 0;
+  for (long q = 0; q < sp->n; q++)
+    above += sp->v[q] > A->v_design;
+  double w1, wb, deep;
+  static_contacts(s, A->sim->nl, &w1, &wb, &deep, A->ksum);
+  long contacts;
+  bench_elastic_energy(s, A->sim->nl, &contacts);
+  double tcv = vmax > 0 ? osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, A->Es, vmax) : INFINITY;
+  double ke = osp_system_kinetic_energy(s) / s->nbody / mgd;
+  fprintf(A->out,
+          "  %6.3f %7ld %7.3f %7.3f %7.3f %7ld %7.3f %9.2e %8ld %8.4f %7.4f %8.4f %9.1f %9.1f\n", t,
+          sp->n, vmax, v99, v50, above, wbound, ke, contacts, deep, w1 * dt, wb * dt, 1e6 * tcv,
+          1e6 * OSP_PI / wb);
+  if (A->csv)
+    fprintf(A->csv, "%.6f,%ld,%.6e,%.6e,%.6e,%ld,%.6e,%.6e,%ld,%.6e,%.6e,%.6e,%.6e,%.6e\n", t,
+            sp->n, vmax, v99, v50, above, wbound, ke, contacts, deep, w1, wb, tcv, s->dt);
+  const double span = t - w0;
+  A->fixed_steps += span / dt;
+  for (int f = 0; f < c->nfrac; f++) {
+    A->adapt[f] += span / (fmin(tcv, OSP_PI / wb) / c->fracs[f]);
+    A->adapt_v[f] += span / (tcv / c->fracs[f]);
+  }
+  A->w_all = fmax(A->w_all, wb);
+  A->v_all = fmax(A->v_all, vmax);
+  A->above_all += above;
+  A->impacts_all += sp->n;
+}
+
+/* The checks of one window, then its row. */
+static int approach_window(approach_run *A)
+{
+  const double w0 = A->t;
+  double wbound = 0.0;
+  A->sp.n = 0;
+  int st = OSP_OK;
+  for (long q = 0; q < A->per_window && !A->stop && !st; q++)
+    st = approach_check(A, &wbound);
+  if (!st) approach_row(A, w0, wbound);
+  return st;
+}
+
+/* The totals, and the steps a re-chosen dt would have taken (or, with `adaptive`, the range of
+ * the dt it took). */
+static void approach_summary(const approach_run *A)
+{
+  const bench_approach_config *c = A->c;
+  FILE *out = A->out;
+  const double fixed_steps = A->fixed_steps;
+  fprintf(out,
+          "\n  %ld impacts in %.2f s, the fastest at %.3f m/s (%.2f v_design), %ld above "
+          "v_design; stiffest static bound w dt = %.4f; %.1f s wall\n",
+          A->impacts_all, c->t_max, A->v_all, A->v_all / A->v_design, A->above_all,
+          A->w_all * A->dt, A->t_wall);
+  fprintf(out, "  w_1: the stiffest single contact, sqrt(k / m*); w_bnd: sqrt(2 max_b sum_c k_c / "
+               "m_b) (Gershgorin); k = (3/2) kn delta^(1/2)\n");
+  fprintf(out,
+          "  2|v|max: twice the fastest sphere at a look + 2 g x 3 chunks, a bound on the next "
+          "chunk's approach speeds; %ld impacts exceeded the bound of the look before them "
+          "(worst %.2fx)\n",
+          A->beyond, A->beyond_worst);
+  if (c->adaptive) {
+    fprintf(out, "  dt re-chosen after every look as t_c(2|v|max) / %g: %.4g to %.4g us\n",
+            A->par.dt_frac, 1e6 * A->dt_min, 1e6 * A->dt_max);
+    return;
+  }
+  fprintf(out,
+          "  steps of this pour with dt re-chosen as t_c(v) / frac, against %.0f at the fixed "
+          "dt = t_c(v_design) / %g (ratio in brackets):\n",
+          fixed_steps, A->par.dt_frac);
+  fprintf(out, "  %6s %22s %22s %26s\n", "frac", "v = 2|v|max (causal)", "v = window's v_max",
+          "same, dt <= pi/w_bnd/frac");
+  for (int f = 0; f < c->nfrac; f++)
+    fprintf(out, "  %6g %15.0f (%4.2f) %15.0f (%4.2f) %19.0f (%4.2f)\n", c->fracs[f], A->adapt_c[f],
+            A->adapt_c[f] / fixed_steps, A->adapt_v[f], A->adapt_v[f] / fixed_steps, A->adapt[f],
+            A->adapt[f] / fixed_steps);
+}
+
+/* phi of the bed as it stands (when asked for) and the result line. */
+static int approach_result(const approach_run *A)
+{
+  const bench_approach_config *c = A->c;
+  osp_phi_result phi = {0};
+  int st = OSP_OK;
+  if (c->phi_points > 0)
+    st = osp_phi_measure(A->s, A->sh.volume, A->sh.d_bounding, c->phi_points, &phi);
+  if (!st)
+    fprintf(A->out,
+            "\nresult: seed %llu dt_frac %g %s steps %lld t %.4f %s phi %.6f phi_com %.6f\n",
+            (unsigned long long)c->seed, A->par.dt_frac, c->adaptive ? "adaptive" : "fixed",
+            (long long)A->s->step, A->t, A->settled ? "settled" : "t_max", phi.phi, phi.phi_com);
+  return st;
+}
+
+int bench_approach_run(const bench_approach_config *c, FILE *out, FILE *csv)
+{
+  bench_print_config(out, "bench approach", bench_threads());
+  approach_run A = {.c = c, .out = out, .csv = csv};
+  OSP_TRY(approach_setup(&A));
+  approach_stop_rule(&A);
+  int st = OSP_OK;
+  A.ksum = malloc((size_t)A.s->nbody * sizeof *A.ksum);
+  if (!A.ksum) st = OSP_ERROR(OSP_ENOMEM, "out of memory");
+  approach_header(&A);
   double t_wall = osp_wtime();
-  while (!stop && !st) {
-    const double w0 = t;
-    double wbound = 0.0;
-    sp.n = 0;
-    for (long q = 0; q < per_window && !stop && !st; q++) {
-      const double t_end = (checks + 1) * t_check;
-      while (t < t_end * (1.0 - 1e-12) && !st) {
-        long k = c->every;
-        if (!c->adaptive) { /* the fixed dt: exactly check_every steps per check */
-          long left = (checks + 1) * (long)pc.check_every - (long)s->step;
-          k = left < k ? left : k;
-        }
-        const double h = s->dt;
-        st = osp_sim_run(sim, k);
-        t += k * h;
-        long before = sp.n;
-        if (!st) st = look(s, sim->nl, c->every * h, &sp);
-        /* the chunk just run, had dt been re-chosen at the look before it */
-        const double tcb = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, bound);
-        for (int f = 0; f < c->nfrac; f++)
-          adapt_c[f] += k * h / (tcb / c->fracs[f]);
-        for (long i = before; i < sp.n; i++)
-          if (sp.v[i] > bound) {
-            beyond++;
-            beyond_worst = fmax(beyond_worst, sp.v[i] / bound);
-          }
-        double vs = 0.0;
-        for (int i = 0; i < s->nsph; i++)
-          vs = fmax(vs, s->vx[i] * s->vx[i] + s->vy[i] * s->vy[i] + s->vz[i] * s->vz[i]);
-        bound = 2.0 * sqrt(vs) + g_add;
-        wbound = fmax(wbound, bound);
-        if (c->adaptive) { /* the next chunk at t_c(bound) / frac */
-          s->dt = osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, bound) / par.dt_frac;
-          dt_min = fmin(dt_min, s->dt);
-          dt_max = fmax(dt_max, s->dt);
-        }
-      }
-      checks++;
-      if (!st) st = osp_sim_check(sim, pc.max_overlap);
-      if (st) break;
-      double kep = osp_system_kinetic_energy(s) / s->nbody;
-      if (t > t_fall && kep < ke_thr) settled = stop = 1;
-      if (t >= c->t_max) stop = 1;
-    }
-    if (st) break;
-    if (sp.n > 0) qsort(sp.v, (size_t)sp.n, sizeof *sp.v, cmp_double); /* no impacts yet: no array */
-    double vmax = sp.n ? sp.v[sp.n - 1] : 0.0, v99 = sp.n ? sp.v[(long)(0.99 * (sp.n - 1))] : 0.0;
-    double v50 = sp.n ? sp.v[(sp.n - 1) / 2] : 0.0;
-    long above = 0;
-    for (long q = 0; q < sp.n; q++)
-      above += sp.v[q] > v_design;
-    double w1, wb, deep;
-    static_contacts(s, sim->nl, &w1, &wb, &deep, ksum);
-    long contacts;
-    bench_elastic_energy(s, sim->nl, &contacts);
-    double tcv = vmax > 0 ? osp_hertz_contact_time(0.5 * m, 0.5 * s->rmax, Es, vmax) : INFINITY;
-    double ke = osp_system_kinetic_energy(s) / s->nbody / mgd;
-    fprintf(out,
-            "  %6.3f %7ld %7.3f %7.3f %7.3f %7ld %7.3f %9.2e %8ld %8.4f %7.4f %8.4f %9.1f %9.1f\n",
-            t, sp.n, vmax, v99, v50, above, wbound, ke, contacts, deep, w1 * dt, wb * dt, 1e6 * tcv,
-            1e6 * OSP_PI / wb);
-    if (csv)
-      fprintf(csv, "%.6f,%ld,%.6e,%.6e,%.6e,%ld,%.6e,%.6e,%ld,%.6e,%.6e,%.6e,%.6e,%.6e\n", t, sp.n,
-              vmax, v99, v50, above, wbound, ke, contacts, deep, w1, wb, tcv, s->dt);
-    /* the steps of this window at a dt re-chosen from its own (hindsight) largest approach
-     * speed, alone and capped by its stiffest static oscillation, for each resolution */
-    const double span = t - w0;
-    fixed_steps += span / dt;
-    for (int f = 0; f < c->nfrac; f++) {
-      adapt[f] += span / (fmin(tcv, OSP_PI / wb) / c->fracs[f]);
-      adapt_v[f] += span / (tcv / c->fracs[f]);
-    }
-    w_all = fmax(w_all, wb);
-    v_all = fmax(v_all, vmax);
-    above_all += above;
-    impacts_all += sp.n;
-  }
-  t_wall = osp_wtime() - t_wall;
+  while (!A.stop && !st)
+    st = approach_window(&A);
+  A.t_wall = osp_wtime() - t_wall;
   if (!st) {
-    fprintf(out,
-            "\n  %ld impacts in %.2f s, the fastest at %.3f m/s (%.2f v_design), %ld above "
-            "v_design; stiffest static bound w dt = %.4f; %.1f s wall\n",
-            impacts_all, c->t_max, v_all, v_all / v_design, above_all, w_all * dt, t_wall);
-    fprintf(out,
-            "  w_1: the stiffest single contact, sqrt(k / m*); w_bnd: sqrt(2 max_b sum_c k_c / "
-            "m_b) (Gershgorin); k = (3/2) kn delta^(1/2)\n");
-    fprintf(out,
-            "  2|v|max: twice the fastest sphere at a look + 2 g x 3 chunks, a bound on the next "
-            "chunk's approach speeds; %ld impacts exceeded the bound of the look before them "
-            "(worst %.2fx)\n",
-            beyond, beyond_worst);
-    if (c->adaptive)
-      fprintf(out, "  dt re-chosen after every look as t_c(2|v|max) / %g: %.4g to %.4g us\n",
-              par.dt_frac, 1e6 * dt_min, 1e6 * dt_max);
-    else {
-      fprintf(out,
-              "  steps of this pour with dt re-chosen as t_c(v) / frac, against %.0f at the fixed "
-              "dt = t_c(v_design) / %g (ratio in brackets):\n",
-              fixed_steps, par.dt_frac);
-      fprintf(out, "  %6s %22s %22s %26s\n", "frac", "v = 2|v|max (causal)", "v = window's v_max",
-              "same, dt <= pi/w_bnd/frac");
-      for (int f = 0; f < c->nfrac; f++)
-        fprintf(out, "  %6g %15.0f (%4.2f) %15.0f (%4.2f) %19.0f (%4.2f)\n", c->fracs[f],
-                adapt_c[f], adapt_c[f] / fixed_steps, adapt_v[f], adapt_v[f] / fixed_steps,
-                adapt[f], adapt[f] / fixed_steps);
-    }
-    osp_phi_result phi = {0};
-    if (c->phi_points > 0) st = osp_phi_measure(s, sh.volume, sh.d_bounding, c->phi_points, &phi);
-    if (!st)
-      fprintf(out, "\nresult: seed %llu dt_frac %g %s steps %lld t %.4f %s phi %.6f phi_com %.6f\n",
-              (unsigned long long)c->seed, par.dt_frac, c->adaptive ? "adaptive" : "fixed",
-              (long long)s->step, t, settled ? "settled" : "t_max", phi.phi, phi.phi_com);
+    approach_summary(&A);
+    st = approach_result(&A);
   }
-  free(sp.v);
-  free(ksum);
-  osp_sim_destroy(&sim);
+  free(A.sp.v);
+  free(A.ksum);
+  osp_sim_destroy(&A.sim);
   return st;
 }

@@ -119,6 +119,174 @@ static int body_of_id(const osp_system *s, int id)
 
 /* ---- one impact --------------------------------------------------------------------------- */
 
+/* The first contact of an impact: the sphere of each body that touches first, and the normal. */
+typedef struct first_contact {
+  int ci;      //!< sphere of body 0 (within the body)
+  int cj;      //!< sphere of body 1 (within the body); -1: the floor
+  double n[3]; //!< contact normal, from j to i (+z for the floor)
+} first_contact;
+
+/* Body 0 falling onto the floor at v, its first sphere to touch reaching it at t_touch. */
+static void place_on_floor(osp_system *s, int n, double v, double t_touch, first_contact *fc)
+{
+  double t_first = INFINITY;
+  s->X[0] = s->Y[0] = 0.025;
+  s->Z[0] = 0.02;
+  s->VZ[0] = -v;
+  for (int k = 0; k < n; k++) {
+    double r[3], u[3];
+    sphere_kinematics(s, 0, k, r, u);
+    double t = (s->Z[0] + r[2] - s->r[k]) / v;
+    if (t < t_first) t_first = t, fc->ci = k;
+  }
+  s->Z[0] -= v * (t_first - t_touch);
+}
+
+/* Bodies 0 and 1 approaching along x at v (body 1 offset by ic->offset), the first pair of
+ * spheres to touch meeting at t_touch.  Returns 0 if the bodies never touch. */
+static int place_pair(osp_system *s, const bench_impact_case *ic, int n, double v, double t_touch,
+                      first_contact *fc)
+{
+  double t_first = INFINITY;
+  s->X[0] = 0.02;
+  s->Y[0] = 0.025;
+  s->Z[0] = 0.02;
+  s->X[1] = 0.02 + 4.0 * s->bound_r;
+  s->Y[1] = 0.025 + ic->offset[1];
+  s->Z[1] = 0.02 + ic->offset[2];
+  s->VX[0] = 0.5 * v;
+  s->VX[1] = -0.5 * v;
+  const double w[3] = {-v, 0.0, 0.0}; /* velocity of body 1 relative to body 0 */
+  double dstar[3] = {0, 0, 0};
+  for (int i = 0; i < n; i++)
+    for (int j = 0; j < n; j++) {
+      double ri[3], rj[3], u[3];
+      sphere_kinematics(s, 0, i, ri, u);
+      sphere_kinematics(s, 1, j, rj, u);
+      double p[3] = {s->X[1] + rj[0] - s->X[0] - ri[0], s->Y[1] + rj[1] - s->Y[0] - ri[1],
+                     s->Z[1] + rj[2] - s->Z[0] - ri[2]};
+      double R = s->r[i] + s->r[n + j];
+      double pw = p[0] * w[0] + p[1] * w[1] + p[2] * w[2], ww = w[0] * w[0];
+      double disc = pw * pw - ww * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] - R * R);
+      if (disc < 0.0) continue;
+      double t = (-pw - sqrt(disc)) / ww;
+      if (t > 0.0 && t < t_first) {
+        t_first = t, fc->ci = i, fc->cj = j;
+        for (int k = 0; k < 3; k++)
+          dstar[k] = p[k] + w[k] * t; /* from i to j at the touch */
+      }
+    }
+  if (!isfinite(t_first)) return 0;
+  double dn = sqrt(dstar[0] * dstar[0] + dstar[1] * dstar[1] + dstar[2] * dstar[2]);
+  for (int k = 0; k < 3; k++)
+    fc->n[k] = -dstar[k] / dn; /* from j to i */
+  s->X[1] += w[0] * (t_first - t_touch);
+  return 1;
+}
+
+/* Effective mass of the first contact, alone, along its normal, and the m* of the damping. */
+static void contact_masses(const osp_system *s, int nb, const first_contact *fc, bench_impact *out)
+{
+  double r[3], u[3];
+  sphere_kinematics(s, 0, fc->ci, r, u);
+  double c = 1.0 / s->mass[0] + rotational_compliance(s, 0, r, fc->n);
+  if (nb == 2) {
+    sphere_kinematics(s, 1, fc->cj, r, u);
+    c += 1.0 / s->mass[1] + rotational_compliance(s, 1, r, fc->n);
+  }
+  out->m_eff = 1.0 / c;
+  out->m_star = nb == 2 ? 1.0 / (1.0 / s->mass[0] + 1.0 / s->mass[1]) : s->mass[0];
+}
+
+/* Closing speed of the first-touch pair along the normal: (v_j - v_i) . n (bodies by id: the
+ * simulation may reorder them). */
+static double normal_speed(const osp_system *s, int nb, const first_contact *fc)
+{
+  double r[3], vi[3], vj[3] = {0, 0, 0}, un = 0.0;
+  sphere_kinematics(s, body_of_id(s, 0), fc->ci, r, vi);
+  if (nb == 2) sphere_kinematics(s, body_of_id(s, 1), fc->cj, r, vj);
+  for (int k = 0; k < 3; k++)
+    un += (vj[k] - vi[k]) * fc->n[k];
+  return un;
+}
+
+/* 1 if a sphere carries a force; with `mark`, every such sphere is noted in touched[id n + k]. */
+static int any_force(const osp_system *s, int nb, int n, int mark, int *touched)
+{
+  int any = 0;
+  for (int b = 0; b < nb; b++) {
+    int id = s->id[b];
+    for (int k = 0; k < n; k++) {
+      int i = s->first[b] + k;
+      if (s->fx[i] != 0.0 || s->fy[i] != 0.0 || s->fz[i] != 0.0) {
+        any = 1;
+        if (mark) touched[id * n + k] = 1;
+      }
+    }
+  }
+  return any;
+}
+
+/* The most spheres of one body noted in touched. */
+static int most_touched(const int *touched, int nb, int n)
+{
+  int most = 0;
+  for (int b = 0; b < nb; b++) {
+    int c = 0;
+    for (int k = 0; k < n; k++)
+      c += touched[b * n + k];
+    if (c > most) most = c;
+  }
+  return most;
+}
+
+/* What the watch of an impact shares. */
+typedef struct impact_watch {
+  first_contact fc;
+  int nb, n;                      //!< bodies, spheres per body
+  double ke0;                     //!< kinetic energy before the impact [J]
+  int state;                      //!< 0 before the first contact, 1 in it, 2 after it
+  long stop_at;                   //!< steps to run at most
+  int touched[2 * OSP_SHAPE_MAX]; //!< [id n + k]: sphere k of body id touched in the first episode
+} impact_watch;
+
+/* Step until the first contact episode has ended (and, for a rigid body, 3 contact durations
+ * more, to count the episodes that follow) or the step limit: the steps, touches, realised
+ * restitution and energy ratio of the first episode into out. */
+static int watch_impact(osp_sim *sim, impact_watch *iw, bench_impact *out)
+{
+  const osp_system *s = sim->sys;
+  const int nb = iw->nb, n = iw->n;
+  const double un0 = out->vn;
+  int in_contact_prev = 0;
+  for (long step = 0; step < iw->stop_at; step++) {
+    int st = osp_sim_run(sim, 1);
+    if (st) return st;
+    int any = any_force(s, nb, n, iw->state < 2, iw->touched);
+    if (iw->state == 0 && any) {
+      iw->state = 1;
+      out->first_touch = most_touched(iw->touched, nb, n);
+    }
+    if (iw->state == 1) {
+      if (any) {
+        out->steps++;
+      } else {
+        iw->state = 2;
+        out->episodes = 1;
+        out->e_n = -normal_speed(s, nb, &iw->fc) / un0;
+        out->energy_ratio = osp_system_kinetic_energy(s) / iw->ke0;
+        /* a rigid body may come back: watch 3 contact durations more (not for spheres) */
+        if (n == 1) break;
+        iw->stop_at = step + 1 + 3 * (out->steps + 10);
+      }
+    } else if (iw->state == 2 && any && !in_contact_prev) {
+      out->episodes++;
+    }
+    in_contact_prev = any;
+  }
+  return OSP_OK;
+}
+
 int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, double v, double dt,
                      double phase, bench_impact *out)
 {
@@ -136,69 +304,14 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
     s->q3[b] = ic->q[b][3];
   }
   const double t_touch = (1.0 + phase) * dt;
-  int ci = 0, cj = -1; /* first-touch sphere of body 0 and of body 1 (-1: the floor) */
-  double nrm[3] = {0, 0, 1}, t_first = INFINITY;
+  impact_watch iw = {.fc = {0, -1, {0, 0, 1}}, .nb = nb, .n = n};
   if (nb == 1) {
-    s->X[0] = s->Y[0] = 0.025;
-    s->Z[0] = 0.02;
-    s->VZ[0] = -v;
-    for (int k = 0; k < n; k++) {
-      double r[3], u[3];
-      sphere_kinematics(s, 0, k, r, u);
-      double t = (s->Z[0] + r[2] - s->r[k]) / v;
-      if (t < t_first) t_first = t, ci = k;
-    }
-    s->Z[0] -= v * (t_first - t_touch);
-  } else {
-    s->X[0] = 0.02;
-    s->Y[0] = 0.025;
-    s->Z[0] = 0.02;
-    s->X[1] = 0.02 + 4.0 * s->bound_r;
-    s->Y[1] = 0.025 + ic->offset[1];
-    s->Z[1] = 0.02 + ic->offset[2];
-    s->VX[0] = 0.5 * v;
-    s->VX[1] = -0.5 * v;
-    const double w[3] = {-v, 0.0, 0.0}; /* velocity of body 1 relative to body 0 */
-    double dstar[3] = {0, 0, 0};
-    for (int i = 0; i < n; i++)
-      for (int j = 0; j < n; j++) {
-        double ri[3], rj[3], u[3];
-        sphere_kinematics(s, 0, i, ri, u);
-        sphere_kinematics(s, 1, j, rj, u);
-        double p[3] = {s->X[1] + rj[0] - s->X[0] - ri[0], s->Y[1] + rj[1] - s->Y[0] - ri[1],
-                       s->Z[1] + rj[2] - s->Z[0] - ri[2]};
-        double R = s->r[i] + s->r[n + j];
-        double pw = p[0] * w[0] + p[1] * w[1] + p[2] * w[2], ww = w[0] * w[0];
-        double disc = pw * pw - ww * (p[0] * p[0] + p[1] * p[1] + p[2] * p[2] - R * R);
-        if (disc < 0.0) continue;
-        double t = (-pw - sqrt(disc)) / ww;
-        if (t > 0.0 && t < t_first) {
-          t_first = t, ci = i, cj = j;
-          for (int k = 0; k < 3; k++)
-            dstar[k] = p[k] + w[k] * t; /* from i to j at the touch */
-        }
-      }
-    if (!isfinite(t_first)) {
-      osp_system_destroy(&s);
-      return OSP_ERROR(OSP_EINVAL, "impact case '%s': the bodies never touch", ic->name);
-    }
-    double dn = sqrt(dstar[0] * dstar[0] + dstar[1] * dstar[1] + dstar[2] * dstar[2]);
-    for (int k = 0; k < 3; k++)
-      nrm[k] = -dstar[k] / dn; /* from j to i */
-    s->X[1] += w[0] * (t_first - t_touch);
+    place_on_floor(s, n, v, t_touch, &iw.fc);
+  } else if (!place_pair(s, ic, n, v, t_touch, &iw.fc)) {
+    osp_system_destroy(&s);
+    return OSP_ERROR(OSP_EINVAL, "impact case '%s': the bodies never touch", ic->name);
   }
-  /* effective mass of the first contact, alone, along its normal */
-  {
-    double r[3], u[3];
-    sphere_kinematics(s, 0, ci, r, u);
-    double c = 1.0 / s->mass[0] + rotational_compliance(s, 0, r, nrm);
-    if (nb == 2) {
-      sphere_kinematics(s, 1, cj, r, u);
-      c += 1.0 / s->mass[1] + rotational_compliance(s, 1, r, nrm);
-    }
-    out->m_eff = 1.0 / c;
-    out->m_star = nb == 2 ? 1.0 / (1.0 / s->mass[0] + 1.0 / s->mass[1]) : s->mass[0];
-  }
+  contact_masses(s, nb, &iw.fc, out);
   s->dt = dt;
   osp_sim *sim = NULL;
   int st = osp_sim_create(&sim, s);
@@ -206,83 +319,20 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
     osp_system_destroy(&s);
     return st;
   }
-  const double ke0 = osp_system_kinetic_energy(s);
-  /* closing speed of the first-touch pair along the normal: (v_j - v_i) . n */
-  double un0 = 0.0;
-  {
-    double r[3], vi[3], vj[3] = {0, 0, 0};
-    sphere_kinematics(s, body_of_id(s, 0), ci, r, vi);
-    if (nb == 2) sphere_kinematics(s, body_of_id(s, 1), cj, r, vj);
-    for (int k = 0; k < 3; k++)
-      un0 += (vj[k] - vi[k]) * nrm[k];
-  }
+  iw.ke0 = osp_system_kinetic_energy(s);
+  const double un0 = normal_speed(s, nb, &iw.fc);
   out->vn = un0;
   /* expected contact steps (elastic, at this speed and effective mass) bound the run */
-  double tc = osp_hertz_contact_time(out->m_eff,
-                                     1.0 / (1.0 / s->r[ci] + (nb == 2 ? 1.0 / s->r[n + cj] : 0.0)),
-                                     s->hertz.E_star, fmax(un0, 1e-12));
-  long limit = 10 + (long)(20.0 * tc / dt + 4.0 * t_touch / dt);
-  int touched[2 * OSP_SHAPE_MAX];
-  memset(touched, 0, sizeof(int) * (size_t)(nb * n));
-  int state = 0; /* 0 before the first contact, 1 in it, 2 after it */
-  long stop_at = limit;
-  int in_contact_prev = 0;
-  for (long step = 0; step < stop_at; step++) {
-    st = osp_sim_run(sim, 1);
-    if (st) break;
-    int any = 0;
-    for (int b = 0; b < nb; b++) {
-      int id = s->id[b];
-      for (int k = 0; k < n; k++) {
-        int i = s->first[b] + k;
-        if (s->fx[i] != 0.0 || s->fy[i] != 0.0 || s->fz[i] != 0.0) {
-          any = 1;
-          if (state < 2) touched[id * n + k] = 1;
-        }
-      }
-    }
-    if (state == 0 && any) {
-      state = 1;
-      for (int b = 0; b < nb; b++) {
-        int c = 0;
-        for (int k = 0; k < n; k++)
-          c += touched[b * n + k];
-        if (c > out->first_touch) out->first_touch = c;
-      }
-    }
-    if (state == 1) {
-      if (any) {
-        out->steps++;
-      } else {
-        state = 2;
-        out->episodes = 1;
-        double r[3], vi[3], vj[3] = {0, 0, 0}, un = 0.0;
-        sphere_kinematics(s, body_of_id(s, 0), ci, r, vi);
-        if (nb == 2) sphere_kinematics(s, body_of_id(s, 1), cj, r, vj);
-        for (int k = 0; k < 3; k++)
-          un += (vj[k] - vi[k]) * nrm[k];
-        out->e_n = -un / un0;
-        out->energy_ratio = osp_system_kinetic_energy(s) / ke0;
-        /* a rigid body may come back: watch 3 contact durations more (not for spheres) */
-        if (n == 1) break;
-        stop_at = step + 1 + 3 * (out->steps + 10);
-      }
-    } else if (state == 2 && any && !in_contact_prev) {
-      out->episodes++;
-    }
-    in_contact_prev = any;
-  }
-  for (int b = 0; b < nb; b++) { /* contacts: at least the most spheres of one body that touched */
-    int c = 0;
-    for (int k = 0; k < n; k++)
-      c += touched[b * n + k];
-    if (c > out->touched) out->touched = c;
-  }
+  const double rstar = 1.0 / (1.0 / s->r[iw.fc.ci] + (nb == 2 ? 1.0 / s->r[n + iw.fc.cj] : 0.0));
+  double tc = osp_hertz_contact_time(out->m_eff, rstar, s->hertz.E_star, fmax(un0, 1e-12));
+  iw.stop_at = 10 + (long)(20.0 * tc / dt + 4.0 * t_touch / dt);
+  st = watch_impact(sim, &iw, out);
+  out->touched = most_touched(iw.touched, nb, n); /* at least the most spheres of one body */
   osp_sim_destroy(&sim);
   if (st) return st;
-  if (state < 2)
+  if (iw.state < 2)
     return OSP_ERROR(OSP_EFAILED, "impact case '%s': the first contact %s within %ld steps",
-                     ic->name, state == 0 ? "did not begin" : "did not end", stop_at);
+                     ic->name, iw.state == 0 ? "did not begin" : "did not end", iw.stop_at);
   return OSP_OK;
 }
 

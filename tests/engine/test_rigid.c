@@ -103,6 +103,191 @@ static double lcg(unsigned long long *st)
   return (double)(*st >> 11) * (1.0 / 9007199254740992.0);
 }
 
+/* The bodies of the sphere-update test: the asymmetric body for 3 spheres, else a bent chain
+ * of nsp spheres. */
+static osp_shape update_test_shape(int nsp)
+{
+  osp_shape sh = asymmetric();
+  if (nsp != 3) {
+    double c[5][3], r[5];
+    for (int k = 0; k < nsp; k++) {
+      c[k][0] = 1.1e-3 * k;
+      c[k][1] = 0.4e-3 * (k % 2);
+      c[k][2] = 0.2e-3 * k * k;
+      r[k] = 1e-3 * (1.0 + 0.1 * k);
+    }
+    assert_int_equal(osp_shape_from_spheres(&sh, "chain", nsp, (const double(*)[3])c, r), OSP_OK);
+  }
+  return sh;
+}
+
+/* Random body positions, velocities, orientations and spins in a box of side L. */
+static void random_bodies(osp_system *s, double L, unsigned long long *st)
+{
+  for (int b = 0; b < s->nbody; b++) {
+    /* every fourth body at an edge of the box, so that spheres cross it */
+    s->X[b] = b % 4 ? L * lcg(st) : L * (1e-4 * lcg(st));
+    s->Y[b] = b % 4 ? L * lcg(st) : L * (1 - 1e-4 * lcg(st));
+    s->Z[b] = 0.01 + 0.01 * lcg(st);
+    s->VX[b] = lcg(st) - 0.5;
+    s->VY[b] = lcg(st) - 0.5;
+    s->VZ[b] = lcg(st) - 0.5;
+    double q[4], nq = 0;
+    for (int k = 0; k < 4; k++) {
+      q[k] = lcg(st) - 0.5;
+      nq += q[k] * q[k];
+    }
+    s->q0[b] = q[0] / sqrt(nq);
+    s->q1[b] = q[1] / sqrt(nq);
+    s->q2[b] = q[2] / sqrt(nq);
+    s->q3[b] = q[3] / sqrt(nq);
+    s->Lb1[b] = s->I1[b] * 50 * (lcg(st) - 0.5);
+    s->Lb2[b] = s->I2[b] * 50 * (lcg(st) - 0.5);
+    s->Lb3[b] = s->I3[b] * 50 * (lcg(st) - 0.5);
+  }
+}
+
+/* Sphere reference positions a little away from their bodies, some across the box. */
+static void random_references(osp_system *s, double L, unsigned long long *st)
+{
+  for (int i = 0; i < s->nsph; i++) {
+    s->x0[i] = s->X[s->body[i]] + 1e-4 * (lcg(st) - 0.5) + (i % 5 == 0 ? L : 0.0);
+    s->y0[i] = s->Y[s->body[i]] - 1e-4 * lcg(st) - (i % 7 == 0 ? L : 0.0);
+    s->z0[i] = s->Z[s->body[i]] + 1e-4 * lcg(st);
+  }
+}
+
+/* Last body forces and torques, for the velocity prediction. */
+static void random_body_forces(osp_system *s, unsigned long long *st)
+{
+  for (int b = 0; b < s->nbody; b++) {
+    s->FX[b] = 1e-3 * (lcg(st) - 0.5);
+    s->FY[b] = 1e-3 * (lcg(st) - 0.5);
+    s->FZ[b] = 1e-3 * (lcg(st) - 0.5);
+    s->TX[b] = 1e-6 * (lcg(st) - 0.5);
+    s->TY[b] = 1e-6 * (lcg(st) - 0.5);
+    s->TZ[b] = 1e-6 * (lcg(st) - 0.5);
+  }
+}
+
+/* The prediction moves every sphere velocity, and h = 0 leaves the body velocities. */
+static void check_velocity_prediction(osp_system *s, double h)
+{
+  const int nb = s->nbody, n = s->nsph;
+  osp_rigid_simd = 0;
+  osp_system_update_spheres_range(s, 0, nb, NULL, 0.0);
+  double *v0 = osp_alloc((size_t)n, sizeof(double));
+  memcpy(v0, s->vx, (size_t)n * sizeof(double));
+  osp_system_update_spheres_range(s, 0, nb, NULL, h);
+  for (int i = 0; i < n; i++) assert_true(s->vx[i] != v0[i]);
+  osp_free(&v0);
+  osp_rigid_simd = 1;
+}
+
+/* The sphere update on both paths over each of the nr body ranges: the same positions,
+ * velocities, rows and largest displacement, bit for bit, and nothing written outside the
+ * range. */
+static void check_update_paths(osp_system *s, const int ranges[][2], int nr, double h)
+{
+  const int n = s->nsph;
+  double *rows[2] = {osp_alloc(8 * (size_t)n, sizeof(double)), osp_alloc(8 * (size_t)n, sizeof(double))};
+  double *out[2][6];
+  for (int p = 0; p < 2; p++)
+    for (int k = 0; k < 6; k++) out[p][k] = osp_alloc((size_t)n, sizeof(double));
+  for (int g = 0; g < nr; g++) {
+    const int b0 = ranges[g][0], b1 = ranges[g][1];
+    double m[2];
+    for (int p = 0; p < 2; p++) {
+      osp_rigid_simd = p;
+      for (int i = 0; i < n; i++) s->x[i] = s->y[i] = s->z[i] = s->vx[i] = s->vy[i] = s->vz[i] = -1.0;
+      for (size_t k = 0; k < 8 * (size_t)n; k++) rows[p][k] = -1.0;
+      m[p] = osp_system_update_spheres_range(s, b0, b1, rows[p], h);
+      double *src[6] = {s->x, s->y, s->z, s->vx, s->vy, s->vz};
+      for (int k = 0; k < 6; k++) memcpy(out[p][k], src[k], (size_t)n * sizeof(double));
+    }
+    osp_rigid_simd = 1;
+    assert_true(m[0] > 0.0 && m[0] < 1e-4); /* minimum image: (L/2)^2 = 1e-4 at most */
+    assert_memory_equal(&m[0], &m[1], sizeof m[0]);
+    for (int k = 0; k < 6; k++) assert_memory_equal(out[0][k], out[1][k], (size_t)n * sizeof(double));
+    assert_memory_equal(rows[0], rows[1], 8 * (size_t)n * sizeof(double));
+    /* outside the range nothing was written */
+    const int i0 = s->first[b0], i1 = s->first[b1 - 1] + s->count[b1 - 1];
+    for (int i = 0; i < n; i++) {
+      const int inside = i >= i0 && i < i1;
+      assert_true(inside ? rows[1][8 * (size_t)i + 3] == s->r[i] : rows[1][8 * (size_t)i + 3] == -1.0);
+      assert_true(inside ? out[1][0][i] != -1.0 : out[1][0][i] == -1.0);
+    }
+  }
+  for (int p = 0; p < 2; p++) {
+    osp_free(&rows[p]);
+    for (int k = 0; k < 6; k++) osp_free(&out[p][k]);
+  }
+}
+
+static void random_sphere_forces(osp_system *s, unsigned long long *st)
+{
+  for (int i = 0; i < s->nsph; i++) {
+    s->fx[i] = lcg(st) - 0.5;
+    s->fy[i] = lcg(st) - 0.5;
+    s->fz[i] = lcg(st) - 0.5;
+  }
+}
+
+/* The body sums and kick on both paths over each of the nr body ranges: the same, bit for bit. */
+static void check_reduce_kick_paths(osp_system *s, const int ranges[][2], int nr)
+{
+  const int nb = s->nbody;
+  for (int g = 0; g < nr; g++) {
+    double *bo[2][9];
+    for (int p = 0; p < 2; p++) {
+      double *dst[9] = {s->FX, s->FY, s->FZ, s->TX, s->TY, s->TZ, s->VX, s->Lb1, s->Lb3};
+      double keep[9][160]; /* nb bodies */
+      for (int k = 0; k < 9; k++) memcpy(keep[k], dst[k], (size_t)nb * sizeof(double));
+      osp_rigid_simd = p;
+      osp_rigid_reduce_kick_range(s, 1e-3, ranges[g][0], ranges[g][1]);
+      for (int k = 0; k < 9; k++) {
+        bo[p][k] = malloc((size_t)nb * sizeof(double));
+        memcpy(bo[p][k], dst[k], (size_t)nb * sizeof(double));
+        memcpy(dst[k], keep[k], (size_t)nb * sizeof(double)); /* undo for the other path */
+      }
+    }
+    osp_rigid_simd = 1;
+    for (int k = 0; k < 9; k++) {
+      assert_memory_equal(bo[0][k], bo[1][k], (size_t)nb * sizeof(double));
+      free(bo[0][k]);
+      free(bo[1][k]);
+    }
+  }
+}
+
+/* The body sums against a direct sum (gravity included). */
+static void check_body_sums(osp_system *s)
+{
+  osp_rigid_reduce(s);
+  for (int b = 0; b < s->nbody; b++) {
+    double fz = 0, tx = 0;
+    for (int i = s->first[b]; i < s->first[b] + s->count[b]; i++) {
+      fz += s->fz[i];
+      tx += (s->y[i] - s->Y[b]) * s->fz[i] - (s->z[i] - s->Z[b]) * s->fy[i];
+    }
+    assert_rel(s->FZ[b], fz - s->mass[b] * s->par.g, 1e-12, "body force");
+    assert_rel(s->TX[b], tx, 1e-12, "body torque");
+  }
+}
+
+/* Both paths report a non-finite body position (body 11) as NaN, and only in a range that
+ * holds it. */
+static void check_nan_position(osp_system *s)
+{
+  s->Z[11] = NAN;
+  for (int p = 0; p < 2; p++) {
+    osp_rigid_simd = p;
+    assert_true(isnan(osp_system_update_spheres_range(s, 8, 16, NULL, 0.0)));
+    assert_false(isnan(osp_system_update_spheres_range(s, 12, 16, NULL, 0.0)));
+  }
+  osp_rigid_simd = 1;
+}
+
 /* The sphere update's two paths (8 lanes of AVX-512 where built, the scalar loop) give the
  * same positions, velocities, rows and largest displacement, bit for bit, on body ranges that
  * do not fill the last block of 8, for 1-, 3- and 5-sphere bodies at the periodic edges, and
@@ -115,17 +300,7 @@ static void test_sphere_update_paths(void **state)
 #endif
   const int nsp[3] = {1, 3, 5};
   for (int t = 0; t < 3; t++) {
-    osp_shape sh = asymmetric();
-    if (nsp[t] != 3) {
-      double c[5][3], r[5];
-      for (int k = 0; k < nsp[t]; k++) {
-        c[k][0] = 1.1e-3 * k;
-        c[k][1] = 0.4e-3 * (k % 2);
-        c[k][2] = 0.2e-3 * k * k;
-        r[k] = 1e-3 * (1.0 + 0.1 * k);
-      }
-      assert_int_equal(osp_shape_from_spheres(&sh, "chain", nsp[t], (const double(*)[3])c, r), OSP_OK);
-    }
+    osp_shape sh = update_test_shape(nsp[t]);
     osp_params par;
     osp_params_defaults(&par);
     const int nb = 157; /* blocks of 8 spheres across many bodies, prefetches clamped at the end */
@@ -133,131 +308,17 @@ static void test_sphere_update_paths(void **state)
     osp_system *s;
     assert_int_equal(osp_system_create(&s, &sh, nb, L, L, &par), OSP_OK);
     unsigned long long st = 12345 + (unsigned long long)t;
-    for (int b = 0; b < nb; b++) {
-      /* every fourth body at an edge of the box, so that spheres cross it */
-      s->X[b] = b % 4 ? L * lcg(&st) : L * (1e-4 * lcg(&st));
-      s->Y[b] = b % 4 ? L * lcg(&st) : L * (1 - 1e-4 * lcg(&st));
-      s->Z[b] = 0.01 + 0.01 * lcg(&st);
-      s->VX[b] = lcg(&st) - 0.5;
-      s->VY[b] = lcg(&st) - 0.5;
-      s->VZ[b] = lcg(&st) - 0.5;
-      double q[4], nq = 0;
-      for (int k = 0; k < 4; k++) {
-        q[k] = lcg(&st) - 0.5;
-        nq += q[k] * q[k];
-      }
-      s->q0[b] = q[0] / sqrt(nq);
-      s->q1[b] = q[1] / sqrt(nq);
-      s->q2[b] = q[2] / sqrt(nq);
-      s->q3[b] = q[3] / sqrt(nq);
-      s->Lb1[b] = s->I1[b] * 50 * (lcg(&st) - 0.5);
-      s->Lb2[b] = s->I2[b] * 50 * (lcg(&st) - 0.5);
-      s->Lb3[b] = s->I3[b] * 50 * (lcg(&st) - 0.5);
-    }
-    for (int i = 0; i < s->nsph; i++) { /* references a little away, some across the box */
-      s->x0[i] = s->X[s->body[i]] + 1e-4 * (lcg(&st) - 0.5) + (i % 5 == 0 ? L : 0.0);
-      s->y0[i] = s->Y[s->body[i]] - 1e-4 * lcg(&st) - (i % 7 == 0 ? L : 0.0);
-      s->z0[i] = s->Z[s->body[i]] + 1e-4 * lcg(&st);
-    }
-    const int n = s->nsph;
-    /* last forces and torques for the velocity prediction (h = dt/2 of a step) */
-    const double h = 3.7e-5;
-    for (int b = 0; b < nb; b++) {
-      s->FX[b] = 1e-3 * (lcg(&st) - 0.5);
-      s->FY[b] = 1e-3 * (lcg(&st) - 0.5);
-      s->FZ[b] = 1e-3 * (lcg(&st) - 0.5);
-      s->TX[b] = 1e-6 * (lcg(&st) - 0.5);
-      s->TY[b] = 1e-6 * (lcg(&st) - 0.5);
-      s->TZ[b] = 1e-6 * (lcg(&st) - 0.5);
-    }
-    { /* the prediction moves every sphere velocity, and h = 0 leaves the body velocities */
-      osp_rigid_simd = 0;
-      osp_system_update_spheres_range(s, 0, nb, NULL, 0.0);
-      double *v0 = osp_alloc((size_t)n, sizeof(double));
-      memcpy(v0, s->vx, (size_t)n * sizeof(double));
-      osp_system_update_spheres_range(s, 0, nb, NULL, h);
-      for (int i = 0; i < n; i++) assert_true(s->vx[i] != v0[i]);
-      osp_free(&v0);
-      osp_rigid_simd = 1;
-    }
-    double *rows[2] = {osp_alloc(8 * (size_t)n, sizeof(double)), osp_alloc(8 * (size_t)n, sizeof(double))};
-    double *out[2][6];
-    for (int p = 0; p < 2; p++)
-      for (int k = 0; k < 6; k++) out[p][k] = osp_alloc((size_t)n, sizeof(double));
+    random_bodies(s, L, &st);
+    random_references(s, L, &st);
+    random_body_forces(s, &st);
+    const double h = 3.7e-5; /* h = dt/2 of a step, for the velocity prediction */
+    check_velocity_prediction(s, h);
     const int ranges[5][2] = {{0, nb}, {3, 20}, {5, 6}, {30, nb}, {61, 130}};
-    for (int g = 0; g < 5; g++) {
-      const int b0 = ranges[g][0], b1 = ranges[g][1];
-      double m[2];
-      for (int p = 0; p < 2; p++) {
-        osp_rigid_simd = p;
-        for (int i = 0; i < n; i++) s->x[i] = s->y[i] = s->z[i] = s->vx[i] = s->vy[i] = s->vz[i] = -1.0;
-        for (size_t k = 0; k < 8 * (size_t)n; k++) rows[p][k] = -1.0;
-        m[p] = osp_system_update_spheres_range(s, b0, b1, rows[p], h);
-        double *src[6] = {s->x, s->y, s->z, s->vx, s->vy, s->vz};
-        for (int k = 0; k < 6; k++) memcpy(out[p][k], src[k], (size_t)n * sizeof(double));
-      }
-      osp_rigid_simd = 1;
-      assert_true(m[0] > 0.0 && m[0] < 1e-4); /* minimum image: (L/2)^2 = 1e-4 at most */
-      assert_memory_equal(&m[0], &m[1], sizeof m[0]);
-      for (int k = 0; k < 6; k++) assert_memory_equal(out[0][k], out[1][k], (size_t)n * sizeof(double));
-      assert_memory_equal(rows[0], rows[1], 8 * (size_t)n * sizeof(double));
-      /* outside the range nothing was written */
-      const int i0 = s->first[b0], i1 = s->first[b1 - 1] + s->count[b1 - 1];
-      for (int i = 0; i < n; i++) {
-        const int inside = i >= i0 && i < i1;
-        assert_true(inside ? rows[1][8 * (size_t)i + 3] == s->r[i] : rows[1][8 * (size_t)i + 3] == -1.0);
-        assert_true(inside ? out[1][0][i] != -1.0 : out[1][0][i] == -1.0);
-      }
-    }
-    /* the body sums and kick: the same on both paths, for ranges not a multiple of 8 */
-    for (int i = 0; i < n; i++) {
-      s->fx[i] = lcg(&st) - 0.5;
-      s->fy[i] = lcg(&st) - 0.5;
-      s->fz[i] = lcg(&st) - 0.5;
-    }
-    for (int g = 0; g < 4; g++) {
-      double *bo[2][9];
-      for (int p = 0; p < 2; p++) {
-        double *dst[9] = {s->FX, s->FY, s->FZ, s->TX, s->TY, s->TZ, s->VX, s->Lb1, s->Lb3};
-        double keep[9][160]; /* nb bodies */
-        for (int k = 0; k < 9; k++) memcpy(keep[k], dst[k], (size_t)nb * sizeof(double));
-        osp_rigid_simd = p;
-        osp_rigid_reduce_kick_range(s, 1e-3, ranges[g][0], ranges[g][1]);
-        for (int k = 0; k < 9; k++) {
-          bo[p][k] = malloc((size_t)nb * sizeof(double));
-          memcpy(bo[p][k], dst[k], (size_t)nb * sizeof(double));
-          memcpy(dst[k], keep[k], (size_t)nb * sizeof(double)); /* undo for the other path */
-        }
-      }
-      osp_rigid_simd = 1;
-      for (int k = 0; k < 9; k++) {
-        assert_memory_equal(bo[0][k], bo[1][k], (size_t)nb * sizeof(double));
-        free(bo[0][k]);
-        free(bo[1][k]);
-      }
-    }
-    /* the sums themselves against a direct sum (gravity included) */
-    osp_rigid_reduce(s);
-    for (int b = 0; b < nb; b++) {
-      double fz = 0, tx = 0;
-      for (int i = s->first[b]; i < s->first[b] + s->count[b]; i++) {
-        fz += s->fz[i];
-        tx += (s->y[i] - s->Y[b]) * s->fz[i] - (s->z[i] - s->Z[b]) * s->fy[i];
-      }
-      assert_rel(s->FZ[b], fz - s->mass[b] * s->par.g, 1e-12, "body force");
-      assert_rel(s->TX[b], tx, 1e-12, "body torque");
-    }
-    s->Z[11] = NAN;
-    for (int p = 0; p < 2; p++) {
-      osp_rigid_simd = p;
-      assert_true(isnan(osp_system_update_spheres_range(s, 8, 16, NULL, 0.0)));
-      assert_false(isnan(osp_system_update_spheres_range(s, 12, 16, NULL, 0.0)));
-    }
-    osp_rigid_simd = 1;
-    for (int p = 0; p < 2; p++) {
-      osp_free(&rows[p]);
-      for (int k = 0; k < 6; k++) osp_free(&out[p][k]);
-    }
+    check_update_paths(s, ranges, 5, h);
+    random_sphere_forces(s, &st);
+    check_reduce_kick_paths(s, ranges, 4); /* ranges not a multiple of 8 */
+    check_body_sums(s);
+    check_nan_position(s);
     osp_system_destroy(&s);
   }
 }

@@ -114,7 +114,7 @@ int pour_arg_finish(const char *cmd, pour_arg *pa)
   pa->cfg.seed = (uint64_t)pa->seed;
   pa->cfg.check_every = (int)pa->check;
   pa->cfg.phi_points = pa->points;
-  pa->cfg.use_ref = pa->ref;
+  pa->cfg.exec.use_ref = pa->ref;
   pa->par.sort_every = (int)pa->sort_every;
   return bad;
 }

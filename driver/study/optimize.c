@@ -321,7 +321,7 @@ static const setting settings[] = {
     POUR(max_overlap, SET_DOUBLE, 1e-4, 1, 1),
     POUR(stiffness, SET_DOUBLE, 1, 0, 1),
     POUR(phi_points, SET_LONG, 1000, 1e10, 1),
-    POUR(use_ref, SET_INT, 0, 1, 1),
+    {"use_ref", IN_POUR, offsetof(osp_pour_config, exec.use_ref), SET_INT, 0, 1, 1},
     STUDY(uh_maxevals, SET_INT, 1, 0, 2),
     POUR(insert, SET_INT, 1, 0, 3),
     POUR(bed_d, SET_DOUBLE, 0, 1e4, 3),

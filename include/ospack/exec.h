@@ -2,9 +2,11 @@
  *  often the step loop looks at the balance of its threads.
  *
  * A simulation gets them at creation (osp_sim_create; a pour passes osp_pour_config.exec) and
- * hands them to the kernels that have variants (contact.h, rigid.h).  None of them changes a
- * result: the variants of a kernel agree bit for bit (the tests compare them), and the thread
- * split only changes which thread computes what. */
+ * hands them to the kernels that have variants (contact.h, rigid.h).  All but use_ref leave
+ * every result as it is: the variants of a kernel agree bit for bit (the tests compare them),
+ * and the thread split only changes which thread computes what.  use_ref swaps the fast pair
+ * loop for the scalar reference (contact_ref.c): the same physics, summed in another order, so
+ * a pour with it differs from the fast one by rounding (and then by the chaos of a pour). */
 #ifndef OSPACK_EXEC_H
 #define OSPACK_EXEC_H
 
@@ -12,11 +14,12 @@ typedef struct osp_exec {
   int contact_packed; //!< 1: on AVX-512 the fast pair loop reads one packed 64-byte row per sphere; 0: the `omp simd` gathers from eight arrays
   int rigid_simd;     //!< 1: on AVX-512 the sphere update and the body sums run 8 lanes per instruction; 0: the scalar loops
   long repart_every;  //!< team steps between looks at the threads' balance (> 0)
+  int use_ref;        //!< 1: the scalar reference pair loop on one thread instead of the fast one; 0: the fast loop
   double repart_tol;  //!< a look that finds one thread slower per share than another by more than this fraction (>= 0) deals the candidates out again (osp_contact_repartition)
 } osp_exec;
 
-/** The defaults: packed rows, SIMD sphere update and body sums, a look at the balance every
- *  100 team steps with a tolerance of 0.05 (the tests look more often). */
+/** The defaults: the fast pair loop with packed rows, SIMD sphere update and body sums, a look
+ *  at the balance every 100 team steps with a tolerance of 0.05 (the tests look more often). */
 void osp_exec_defaults(osp_exec *ex);
 
 #endif

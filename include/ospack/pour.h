@@ -73,7 +73,6 @@ typedef struct osp_pour_config {
   double overlap_impact;//!< chosen stiffness: deepest impact overlap / r_min at most this (0.09)
   double overlap_static;//!< chosen stiffness: static overlap at the bed bottom / r_min at most this (0.02)
   long phi_points;      //!< Sobol points for phi
-  int use_ref;          //!< reference force kernel
   osp_exec exec;        //!< execution settings of the pour's simulations (osp_exec_defaults)
   /** Optional progress callback, called every check with (sim time, KE per particle [J],
    *  bed height [m], steps per second). */

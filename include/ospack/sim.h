@@ -60,7 +60,6 @@ typedef struct osp_sim {
   osp_neigh *nl;         //!< owned
   osp_pairplan *plan;    //!< owned: the pair loop's thread plan, candidates and packed rows over nl
   osp_exec exec;         //!< execution settings, as given at creation (kernel variants, balance looks)
-  int use_ref;           //!< 1: reference force kernel
   int builds_since_sort; //!< neighbour builds since the last Morton sort
   double skin2;          //!< skin of the candidate pairs [m] (of the current scan)
   long scan_step;        //!< the step of the last scan

@@ -7,4 +7,5 @@ void osp_exec_defaults(osp_exec *ex)
   ex->rigid_simd = 1;
   ex->repart_every = 100;
   ex->repart_tol = 0.05;
+  ex->use_ref = 0;
 }

@@ -102,7 +102,7 @@ static int sphere_forces(osp_sim *sim)
 {
   osp_system *s = sim->sys;
   TIMER_START(sim, OSP_T_FORCE);
-  if (sim->use_ref) osp_contact_forces_ref(s, sim->nl);
+  if (sim->exec.use_ref) osp_contact_forces_ref(s, sim->nl);
   else OSP_TRY(osp_contact_forces_cached(s, sim->nl, sim->plan, &sim->exec));
   TIMER_STOP(sim, OSP_T_FORCE);
   TIMER_START(sim, OSP_T_WALL);
@@ -296,7 +296,7 @@ static void member_init(team_member *m, const team_run *r, int t, int team)
   m->b1 = m->s1 < s->nsph ? s->body[m->s1] : s->nbody;
   m->rows0 = m->rows1 = NULL;
 #ifdef __AVX512F__
-  if (sim->exec.contact_packed && !sim->use_ref && plan->cap_pk >= s->nsph) {
+  if (sim->exec.contact_packed && !sim->exec.use_ref && plan->cap_pk >= s->nsph) {
     m->rows0 = plan->pk;
     m->rows1 = team > 1 ? plan->pk2 : NULL;
   }
@@ -379,7 +379,7 @@ static void contact_forces(team_run *r, const team_member *m, double *rows)
   osp_system *s = sim->sys;
   {
     TIMER_START(sim, OSP_T_FORCE);
-    if (sim->use_ref) osp_contact_forces_ref(s, sim->nl); /* team 1 only */
+    if (sim->exec.use_ref) osp_contact_forces_ref(s, sim->nl); /* team 1 only */
     else osp_contact_forces_team(s, sim->plan, &sim->exec, m->t, m->team, rows);
     if (m->lead) TIMER_STOP(sim, OSP_T_FORCE);
   }
@@ -484,7 +484,7 @@ int osp_sim_run(osp_sim *sim, long n)
   long done = 0;
   /* a plan made for another thread count (the caller changed it since the last scan):
    * rebuild, so that the run uses the threads it was given */
-  if (!sim->use_ref && sim->plan->nt != osp_contact_team_size(s->nsph)) {
+  if (!sim->exec.use_ref && sim->plan->nt != osp_contact_team_size(s->nsph)) {
     int st = rebuild(sim);
     if (!st) st = sphere_forces(sim);
     if (st) return st;
@@ -495,7 +495,7 @@ int osp_sim_run(osp_sim *sim, long n)
   while (done < n) {
     const osp_pairplan *plan = sim->plan;
     /* the team of the pair loop's current plan; one thread when it is stale or absent */
-    int nt = plan->nt > 1 && plan->build == sim->nl->builds && !sim->use_ref ? plan->nt : 1;
+    int nt = plan->nt > 1 && plan->build == sim->nl->builds && !sim->exec.use_ref ? plan->nt : 1;
     if (2 * nt > sim->cap_slot) {
       free(sim->slot);
       free(sim->busy);

@@ -465,6 +465,43 @@ static void test_morton_key(void **state)
   }
 }
 
+/* The forces a simulation holds after creation and after steps are those of the pair loop its
+ * execution settings name: the scalar reference with use_ref, the fast loop without, bit for
+ * bit against a direct call of that loop on the same positions (walls added). */
+static void check_sim_forces(osp_sim *sim, int use_ref)
+{
+  osp_system *s = sim->sys;
+  const size_t n = (size_t)s->nsph;
+  double *f = malloc(3 * n * sizeof(double));
+  memcpy(f, s->fx, n * sizeof(double));
+  memcpy(f + n, s->fy, n * sizeof(double));
+  memcpy(f + 2 * n, s->fz, n * sizeof(double));
+  if (use_ref) osp_contact_forces_ref(s, sim->nl);
+  else assert_int_equal(osp_contact_forces_cached(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
+  osp_contact_walls(s);
+  assert_memory_equal(f, s->fx, n * sizeof(double));
+  assert_memory_equal(f + n, s->fy, n * sizeof(double));
+  assert_memory_equal(f + 2 * n, s->fz, n * sizeof(double));
+  free(f);
+}
+
+static void test_sim_reference_kernel(void **state)
+{
+  (void)state;
+  for (int use_ref = 0; use_ref <= 1; use_ref++) {
+    osp_sim *sim = dense_trimers(200, 31);
+    osp_system *s = osp_sim_release(&sim);
+    osp_exec ex;
+    osp_exec_defaults(&ex);
+    ex.use_ref = use_ref;
+    assert_int_equal(osp_sim_create(&sim, s, &ex), OSP_OK);
+    check_sim_forces(sim, use_ref);
+    assert_int_equal(osp_sim_run(sim, 3), OSP_OK);
+    check_sim_forces(sim, use_ref);
+    osp_sim_destroy(&sim);
+  }
+}
+
 int main(void)
 {
   const struct CMUnitTest tests[] = {
@@ -476,6 +513,7 @@ int main(void)
       cmocka_unit_test(test_exec_out_of_range),
       cmocka_unit_test(test_neighbour_list_brute_force),
       cmocka_unit_test(test_morton_key),
+      cmocka_unit_test(test_sim_reference_kernel),
   };
   return osp_run_tests(tests);
 }

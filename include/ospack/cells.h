@@ -3,16 +3,14 @@
 #ifndef OSPACK_CELLS_H
 #define OSPACK_CELLS_H
 
+#include "ospack/grid.h"
+
 #include <stddef.h>
 
 typedef struct osp_cells {
-  double lx, ly;      //!< box lengths [m] (periodic when `periodic`)
-  int periodic;       //!< 1: wrap x and y; 0: the grid covers [0, lx) x [0, ly) without wrap
+  osp_grid grid;      //!< the box, cells of edge >= rcut in x fastest order (grid.h); nz
+                      //!< follows the bed at each binning
   double rcut;        //!< smallest allowed cell edge [m]
-  int ncx, ncy, ncz;  //!< cells per direction (ncz follows the bed at each binning)
-  double cx, cy, cz;  //!< cell edges [m]
-  double zlo;         //!< bottom of the grid [m]
-  int ncell;          //!< ncx * ncy * ncz
   int cap_cell;       //!< allocated cells
   int *cell_start;    //!< [ncell + 1] first index into `sorted` of each cell
   int cap_sph;        //!< allocated spheres
@@ -27,9 +25,6 @@ void osp_cells_destroy(osp_cells **cells);
 
 /** Bin n points; the z range is taken from the points. */
 int osp_cells_bin(osp_cells *c, const double *x, const double *y, const double *z, int n);
-
-/** Cell coordinates of a point (x, y wrapped when periodic, z clamped to the grid). */
-void osp_cells_coords(const osp_cells *c, double x, double y, double z, int *ix, int *iy, int *iz);
 
 /** Half neighbour list: every pair (i, j), i < j, of spheres of different bodies with
  *  |xi - xj| < ri + rj + skin (minimum image), once.  Stored by first member (CSR: the pairs

@@ -29,11 +29,11 @@
  * a correlation of two short tables that costs (slab knots) x (r knots) operations,
  * independent of N.  D(m h) = sum_c [C(z_c + m h) - C(z_c - m h)] - N_c is linear between knots
  * and r D(r) is integrated over each bin exactly.  The self term is exact for r >= h.
- * Counting.  Linked cells of edge >= rmax/2 (range 2 cells; periodic offsets are deduplicated
- * when a direction has fewer than 5 cells), points sorted by cell so a z column of cells is
- * one contiguous run.  OpenMP over centres; each thread fills its own integer histogram and
- * the histograms are added afterwards: integer sums, so the result is the same for any
- * number of threads.  The inner loop computes the bin of a block of 64 candidates without
+ * Counting.  Linked cells (grid.h) of edge >= rmax/2 (range 2 cells; periodic offsets are
+ * deduplicated when a direction has fewer than 5 cells), points sorted by cell so a z column
+ * of cells is one contiguous run.  OpenMP over centres; each thread fills its own integer
+ * histogram and the histograms are added afterwards: integer sums, so the result is the same
+ * for any number of threads.  The inner loop computes the bin of a block of 64 candidates without
  * branches (~20 flops and a square root, 24 B loaded per candidate; pairs beyond rmax go to a
  * spill bin) and then increments the histogram.
  *
@@ -65,9 +65,11 @@
 
 #include "ospack/alloc.h"
 #include "ospack/error.h"
+#include "ospack/grid.h"
 #include "ospack/real.h"
 
 #include <fftw3.h>
+#include <limits.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -98,24 +100,13 @@ static double wrap01(double v, double len)
   return t;
 }
 
-/* Unique periodic cell offsets within +-range for a direction of nc cells. */
-static int cell_offsets(int nc, int range, int *off)
-{
-  int n = 0;
-  for (int d = -range; d <= range; d++) {
-    int c = ((d % nc) + nc) % nc, seen = 0;
-    for (int k = 0; k < n; k++)
-      seen |= off[k] == c;
-    if (!seen) off[n++] = c;
-  }
-  return n;
-}
-
 static int gofr_check(size_t n, const double *x, const double *y, const double *z, double lx,
                       double ly, const osp_gofr_opts *o)
 {
   if (!x || !y || !z || !o) return OSP_ERROR(OSP_EINVAL, "g(r): NULL argument");
   if (n < 2) return OSP_ERROR(OSP_EINVAL, "g(r): need at least 2 points, got %zu", n);
+  if (n > (size_t)INT_MAX / 4) /* cells and points are counted in int (grid.h) */
+    return OSP_ERROR(OSP_ERANGE, "g(r): %zu points, more than %d", n, INT_MAX / 4);
   if (!(isfinite(lx) && lx > 0 && isfinite(ly) && ly > 0))
     return OSP_ERROR(OSP_EINVAL, "g(r): periodic lengths %g x %g are not positive", lx, ly);
   if (!(isfinite(o->rmax) && o->rmax > 0))
@@ -218,23 +209,23 @@ static int gofr_ideal(size_t n, const double *z, const unsigned char *is_centre,
   return OSP_OK;
 }
 
-/* The linked cells of one g(r): the grid, and the points sorted by cell (coordinates wrapped
- * into the periodic box; cell = (cx ncy + cy) ncz + cz, so z runs are contiguous). */
+/* The linked cells of one g(r): the grid (z fastest, so a z column of cells is one run of the
+ * sorted points), and the points sorted by cell, their x and y wrapped into the box. */
 typedef struct gofr_grid {
-  int ncx, ncy, ncz;
-  double wx, wy, wz, zmin; /* cell widths; z of the grid's floor */
+  osp_grid g;
   int rz;                  /* cells within rmax along z */
-  int offx[9], offy[9];    /* unique periodic cell offsets within rmax along x and y */
+  int offx[9], offy[9];    /* distinct periodic cell offsets within rmax along x and y */
   int nox, noy;
-  size_t ncell;
-  size_t *start;         /* points of cell c: start[c] .. start[c + 1] - 1 (ncell + 1) */
+  int *start;            /* points of cell c: start[c] .. start[c + 1] - 1 (ncell + 1) */
   double *xs, *ys, *zs;  /* the points in cell order */
   unsigned char *cen;    /* 1: a centre (z in the slab), in cell order */
-  size_t *cellof;        /* cell of each point, input order */
+  int *cellof;           /* cell of each point, input order */
+  int *order;            /* the points in cell order (indices into the input) */
   unsigned char *cen_in; /* 1: a centre, input order */
 } gofr_grid;
 
-/* Grid for n points of height z in an lx x ly periodic box: edge >= rmax/2, grown if the grid
+/* Grid for n points of height z in an lx x ly periodic box: edge >= rmax/2 (at most 4096
+ * cells per direction, z layers filling the points' z range), the edge grown if the grid
  * would dwarf the point count. */
 static int grid_plan(size_t n, const double *z, double lx, double ly, double rmax, gofr_grid *gr)
 {
@@ -243,32 +234,19 @@ static int grid_plan(size_t n, const double *z, double lx, double ly, double rma
     if (z[i] < zmin) zmin = z[i];
     if (z[i] > zmax) zmax = z[i];
   }
-  const double zext = zmax - zmin;
+  const int nmax = 4096;
   double cw = 0.5 * rmax;
-  int ncx, ncy, ncz;
-  for (;;) {
-    ncx = (int)fmin(floor(lx / cw), 4096);
-    ncy = (int)fmin(floor(ly / cw), 4096);
-    ncz = (int)fmin(floor(zext / cw), 4096);
-    if (ncx < 1) ncx = 1;
-    if (ncy < 1) ncy = 1;
-    if (ncz < 1) ncz = 1;
-    if ((double)ncx * ncy * ncz <= 2.0 * (double)n + 64) break;
+  while ((double)osp_grid_ncells(lx, cw, nmax) * osp_grid_ncells(ly, cw, nmax) *
+             osp_grid_ncells(zmax - zmin, cw, nmax) > 2.0 * (double)n + 64)
     cw *= 1.25;
-  }
-  gr->ncx = ncx;
-  gr->ncy = ncy;
-  gr->ncz = ncz;
-  gr->zmin = zmin;
-  gr->wx = lx / ncx;
-  gr->wy = ly / ncy;
-  gr->wz = zext > 0 ? zext / ncz : cw;
-  const int rx = (int)ceil(rmax / gr->wx - 1e-12), ry = (int)ceil(rmax / gr->wy - 1e-12);
-  gr->rz = (int)ceil(rmax / gr->wz - 1e-12);
+  osp_grid *g = &gr->g;
+  OSP_TRY(osp_grid_plan(g, "g(r) grid", lx, ly, 1, cw, nmax, OSP_GRID_ZFAST, INT_MAX));
+  OSP_TRY(osp_grid_fit_z(g, "g(r) grid", zmin, zmax, cw, nmax, INT_MAX));
+  const int rx = (int)ceil(rmax / g->cx - 1e-12), ry = (int)ceil(rmax / g->cy - 1e-12);
+  gr->rz = (int)ceil(rmax / g->cz - 1e-12);
   if (rx > 4 || ry > 4) return OSP_ERROR(OSP_EFAILED, "g(r): internal cell range error");
-  gr->nox = cell_offsets(ncx, rx, gr->offx);
-  gr->noy = cell_offsets(ncy, ry, gr->offy);
-  gr->ncell = (size_t)ncx * ncy * ncz;
+  gr->nox = osp_grid_offsets(g->nx, rx, 1, gr->offx);
+  gr->noy = osp_grid_offsets(g->ny, ry, 1, gr->offy);
   return OSP_OK;
 }
 
@@ -276,6 +254,7 @@ static void grid_free(gofr_grid *gr)
 {
   osp_free(&gr->start);
   osp_free(&gr->cellof);
+  osp_free(&gr->order);
   osp_free(&gr->xs);
   osp_free(&gr->ys);
   osp_free(&gr->zs);
@@ -288,35 +267,22 @@ static void grid_free(gofr_grid *gr)
 static int grid_fill(gofr_grid *gr, size_t n, const double *x, const double *y, const double *z,
                      double lx, double ly, const osp_gofr_opts *o, size_t *ncen)
 {
-  const int ncx = gr->ncx, ncy = gr->ncy, ncz = gr->ncz;
   *ncen = 0;
   for (size_t i = 0; i < n; i++) {
-    double xw = wrap01(x[i], lx), yw = wrap01(y[i], ly);
-    int cx = (int)(xw / gr->wx), cy = (int)(yw / gr->wy), cz = (int)((z[i] - gr->zmin) / gr->wz);
-    if (cx >= ncx) cx = ncx - 1;
-    if (cy >= ncy) cy = ncy - 1;
-    if (cz >= ncz) cz = ncz - 1;
-    if (cz < 0) cz = 0;
-    gr->cellof[i] = ((size_t)cx * ncy + cy) * ncz + cz;
-    gr->start[gr->cellof[i] + 1]++;
+    gr->cellof[i] = osp_grid_cell(&gr->g, wrap01(x[i], lx), wrap01(y[i], ly), z[i]);
     gr->cen_in[i] = z[i] >= o->zlo && z[i] <= o->zhi;
     *ncen += gr->cen_in[i];
   }
   if (*ncen == 0)
     return OSP_ERROR(OSP_EINVAL, "g(r): no point lies in the slab [%g, %g]", o->zlo, o->zhi);
-  for (size_t c = 0; c < gr->ncell; c++)
-    gr->start[c + 1] += gr->start[c];
-  size_t *fill = osp_alloc(gr->ncell, sizeof *fill);
-  if (!fill) return OSP_ERROR(OSP_ENOMEM, "g(r): out of memory for %zu cells", gr->ncell);
-  memcpy(fill, gr->start, gr->ncell * sizeof *fill);
-  for (size_t i = 0; i < n; i++) {
-    size_t j = fill[gr->cellof[i]]++;
-    gr->xs[j] = wrap01(x[i], lx);
-    gr->ys[j] = wrap01(y[i], ly);
-    gr->zs[j] = z[i];
-    gr->cen[j] = gr->cen_in[i];
+  osp_grid_sort(&gr->g, gr->cellof, (int)n, gr->start, gr->order);
+  for (size_t p = 0; p < n; p++) {
+    const int i = gr->order[p];
+    gr->xs[p] = wrap01(x[i], lx);
+    gr->ys[p] = wrap01(y[i], ly);
+    gr->zs[p] = z[i];
+    gr->cen[p] = gr->cen_in[i];
   }
-  osp_free(&fill);
   return OSP_OK;
 }
 
@@ -326,11 +292,12 @@ static int grid_fill(gofr_grid *gr, size_t n, const double *x, const double *y, 
 static void pair_counts(const gofr_grid *gr, double lx, double ly, double rmax, int nb,
                         uint64_t *hist, size_t stride)
 {
-  const int ncx = gr->ncx, ncy = gr->ncy, ncz = gr->ncz, rz = gr->rz;
+  const osp_grid *g = &gr->g;
+  const int ncx = g->nx, ncy = g->ny, ncz = g->nz, rz = gr->rz;
   const int nox = gr->nox, noy = gr->noy;
   const int *offx = gr->offx, *offy = gr->offy;
-  const size_t ncell = gr->ncell;
-  const size_t *start = gr->start;
+  const int ncell = g->ncell;
+  const int *start = gr->start;
   const double *xs = gr->xs, *ys = gr->ys, *zs = gr->zs;
   const unsigned char *cen = gr->cen;
   const double dr = rmax / nb;
@@ -344,19 +311,18 @@ static void pair_counts(const gofr_grid *gr, double lx, double ly, double rmax, 
 #endif
     uint64_t *hh = hist + (size_t)tid * stride;
 #pragma omp for schedule(dynamic, 64)
-    for (size_t c = 0; c < ncell; c++) {
-      const int cz = (int)(c % (size_t)ncz), cy = (int)(c / (size_t)ncz % (size_t)ncy),
-                cx = (int)(c / ((size_t)ncz * ncy));
+    for (int c = 0; c < ncell; c++) {
+      const int cz = c % ncz, cy = c / ncz % ncy, cx = c / (ncz * ncy); /* z fastest */
       const int z0 = cz - rz < 0 ? 0 : cz - rz, z1 = cz + rz >= ncz ? ncz - 1 : cz + rz;
-      for (size_t i = start[c]; i < start[c + 1]; i++) {
+      for (int i = start[c]; i < start[c + 1]; i++) {
         if (!cen[i]) continue;
         const double xi = xs[i], yi = ys[i], zi = zs[i];
         for (int a = 0; a < nox; a++) {
-          const int nx = (cx + offx[a]) % ncx;
+          const int nx = osp_grid_wrap(cx + offx[a], ncx);
           for (int b = 0; b < noy; b++) {
-            const int ny = (cy + offy[b]) % ncy;
-            const size_t base = ((size_t)nx * ncy + ny) * ncz;
-            const size_t jb = start[base + z0], je = start[base + z1 + 1];
+            const int ny = osp_grid_wrap(cy + offy[b], ncy);
+            const size_t jb = (size_t)start[osp_grid_index(g, nx, ny, z0)],
+                         je = (size_t)start[osp_grid_index(g, nx, ny, z1) + 1];
             /* bin indices of a block in a branch-free (vectorised) loop, pairs beyond rmax going
              * to the spill bin nb; then the histogram increments */
             for (size_t j0 = jb; j0 < je; j0 += GOFR_BLOCK) {
@@ -426,8 +392,9 @@ int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z
   memset(&gr, 0, sizeof gr);
   OSP_TRY(grid_plan(n, z, lx, ly, o->rmax, &gr));
 
-  gr.start = osp_alloc(gr.ncell + 1, sizeof *gr.start);
+  gr.start = osp_alloc((size_t)gr.g.ncell + 1, sizeof *gr.start);
   gr.cellof = osp_alloc(n, sizeof *gr.cellof);
+  gr.order = osp_alloc(n, sizeof *gr.order);
   gr.xs = osp_alloc(n, sizeof *gr.xs);
   gr.ys = osp_alloc(n, sizeof *gr.ys);
   gr.zs = osp_alloc(n, sizeof *gr.zs);
@@ -445,8 +412,8 @@ int osp_gofr_compute(size_t n, const double *x, const double *y, const double *z
   out->ideal = osp_alloc((size_t)nb, sizeof(double));
   int st = OSP_OK;
   size_t ncen = 0;
-  if (!gr.start || !gr.cellof || !gr.xs || !gr.ys || !gr.zs || !gr.cen || !gr.cen_in || !hist ||
-      !out->r || !out->g || !out->count || !out->ideal)
+  if (!gr.start || !gr.cellof || !gr.order || !gr.xs || !gr.ys || !gr.zs || !gr.cen ||
+      !gr.cen_in || !hist || !out->r || !out->g || !out->count || !out->ideal)
     st = OSP_ERROR(OSP_ENOMEM, "g(r): out of memory for %zu points", n);
   if (!st) st = grid_fill(&gr, n, x, y, z, lx, ly, o, &ncen);
   if (!st) {

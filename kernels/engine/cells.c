@@ -1,10 +1,11 @@
-/** \file cells.c  Linked cells and the full neighbour list.
+/** \file cells.c  Linked cells and the half neighbour list.
  *
- * The grid has ncx = floor(lx / rcut) cells across x (so every cell edge is >= rcut) and
- * likewise in y; in z the grid spans the current [zmin, zmax] of the spheres in cells of edge
- * rcut, re-sized at every binning so a growing or collapsing bed never overflows it.  Binning
- * is a counting sort (cell_start/sorted, CSR), stable in sphere index, so the neighbour order
- * and therefore every force sum is deterministic and independent of the thread count.
+ * The grid (grid.h) has ncx = floor(lx / rcut) cells across x (so every cell edge is >= rcut)
+ * and likewise in y, x fastest in memory; in z its layers of edge rcut cover the current
+ * [zmin, zmax] of the spheres, re-sized at every binning so a growing or collapsing bed never
+ * overflows it.  Binning is the grid's counting sort (cell_start/sorted, CSR), stable in
+ * sphere index, so the neighbour order and therefore every force sum is deterministic and
+ * independent of the thread count.
  *
  * A pair (i, j), i < j, of different bodies is listed once when |xi - xj| < ri + rj + skin
  * under the minimum image in x and y.  That is enough while no sphere has moved more than skin/2 since
@@ -17,7 +18,9 @@
 #include "ospack/alloc.h"
 #include "ospack/error.h"
 
+#include <limits.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -30,25 +33,16 @@ int osp_cells_plan(osp_cells **out, double lx, double ly, int periodic, double r
   *out = NULL;
   if (!(rcut > 0) || !(lx > 0) || !(ly > 0))
     return OSP_ERROR(OSP_EINVAL, "cell grid needs a positive box and cutoff");
-  int ncx = (int)floor(lx / rcut), ncy = (int)floor(ly / rcut);
-  if (periodic && (ncx < 2 || ncy < 2))
+  osp_grid g;
+  OSP_TRY(osp_grid_plan(&g, "cell grid", lx, ly, periodic, rcut, INT_MAX, OSP_GRID_XFAST, 1e8));
+  if (periodic && (g.nx < 2 || g.ny < 2))
     return OSP_ERROR(OSP_ERANGE,
                      "box %.4g x %.4g m is smaller than twice the contact range %.4g m",
                      lx, ly, rcut);
-  if (ncx < 1) ncx = 1;
-  if (ncy < 1) ncy = 1;
-  if ((double)ncx * ncy > 1e8) return OSP_ERROR(OSP_ERANGE, "cell grid too large");
   osp_cells *c = calloc(1, sizeof *c);
   if (!c) return OSP_ERROR(OSP_ENOMEM, "out of memory for the cell grid");
-  c->lx = lx;
-  c->ly = ly;
-  c->periodic = periodic;
+  c->grid = g;
   c->rcut = rcut;
-  c->ncx = ncx;
-  c->ncy = ncy;
-  c->cx = lx / ncx;
-  c->cy = ly / ncy;
-  c->cz = rcut;
   *out = c;
   return OSP_OK;
 }
@@ -64,28 +58,6 @@ void osp_cells_destroy(osp_cells **cells)
   *cells = NULL;
 }
 
-static inline int wrap_index(int i, int n)
-{
-  i %= n;
-  return i < 0 ? i + n : i;
-}
-
-void osp_cells_coords(const osp_cells *c, double x, double y, double z, int *ix, int *iy, int *iz)
-{
-  int i = (int)floor(x / c->cx), j = (int)floor(y / c->cy), k = (int)floor((z - c->zlo) / c->cz);
-  if (c->periodic) {
-    i = wrap_index(i, c->ncx);
-    j = wrap_index(j, c->ncy);
-  } else {
-    i = i < 0 ? 0 : (i >= c->ncx ? c->ncx - 1 : i);
-    j = j < 0 ? 0 : (j >= c->ncy ? c->ncy - 1 : j);
-  }
-  k = k < 0 ? 0 : (k >= c->ncz ? c->ncz - 1 : k);
-  *ix = i;
-  *iy = j;
-  *iz = k;
-}
-
 int osp_cells_bin(osp_cells *c, const double *x, const double *y, const double *z, int n)
 {
   double zmin = INFINITY, zmax = -INFINITY;
@@ -96,18 +68,17 @@ int osp_cells_bin(osp_cells *c, const double *x, const double *y, const double *
   if (n == 0) zmin = zmax = 0.0;
   if (!isfinite(zmin) || !isfinite(zmax))
     return OSP_ERROR(OSP_EUNSTABLE, "sphere positions are not finite");
-  double nz = floor((zmax - zmin) / c->cz) + 1.0;
-  if (nz * c->ncx * c->ncy > 2e8)
-    return OSP_ERROR(OSP_EUNSTABLE, "spheres spread over %.3g m in z: the grid would need %.3g cells",
-                     zmax - zmin, nz * c->ncx * c->ncy);
-  c->zlo = zmin;
-  c->ncz = (int)nz;
-  c->ncell = c->ncx * c->ncy * c->ncz;
-  if (c->ncell + 1 > c->cap_cell) {
+  if (osp_grid_cover_z(&c->grid, "cell grid", zmin, zmax, c->rcut, 2e8)) {
+    char why[256]; /* the grid's message, as the reason of an instability */
+    snprintf(why, sizeof why, "%s", osp_error_message());
+    return OSP_ERROR(OSP_EUNSTABLE, "spheres spread over %.3g m in z: %s", zmax - zmin, why);
+  }
+  const int ncell = c->grid.ncell;
+  if (ncell + 1 > c->cap_cell) {
     osp_free(&c->cell_start);
-    c->cap_cell = c->ncell + 1 + c->ncell / 4;
+    c->cap_cell = ncell + 1 + ncell / 4;
     c->cell_start = osp_alloc((size_t)c->cap_cell, sizeof(int));
-    if (!c->cell_start) return OSP_ERROR(OSP_ENOMEM, "out of memory for %d cells", c->ncell);
+    if (!c->cell_start) return OSP_ERROR(OSP_ENOMEM, "out of memory for %d cells", ncell);
   }
   if (n > c->cap_sph) {
     osp_free(&c->cell_of);
@@ -117,20 +88,7 @@ int osp_cells_bin(osp_cells *c, const double *x, const double *y, const double *
     c->sorted = osp_alloc((size_t)n, sizeof(int));
     if (!c->cell_of || !c->sorted) return OSP_ERROR(OSP_ENOMEM, "out of memory binning %d spheres", n);
   }
-  int *start = c->cell_start;
-  memset(start, 0, (size_t)(c->ncell + 1) * sizeof(int));
-  for (int i = 0; i < n; i++) {
-    int ix, iy, iz;
-    osp_cells_coords(c, x[i], y[i], z[i], &ix, &iy, &iz);
-    int cell = (iz * c->ncy + iy) * c->ncx + ix;
-    c->cell_of[i] = cell;
-    start[cell + 1]++;
-  }
-  for (int k = 0; k < c->ncell; k++) start[k + 1] += start[k];
-  /* stable fill: use cell_start shifted by one as the running cursor, then restore */
-  for (int i = 0; i < n; i++) c->sorted[start[c->cell_of[i]]++] = i;
-  for (int k = c->ncell; k > 0; k--) start[k] = start[k - 1];
-  start[0] = 0;
+  osp_grid_bin(&c->grid, x, y, z, n, c->cell_of, c->cell_start, c->sorted);
   return OSP_OK;
 }
 
@@ -195,23 +153,6 @@ void osp_neigh_destroy(osp_neigh **nlp)
   *nlp = NULL;
 }
 
-/* Offsets of the distinct neighbour cells along one axis of n cells. */
-static int axis_offsets(int n, int periodic, int off[3])
-{
-  if (!periodic || n >= 3) {
-    off[0] = -1;
-    off[1] = 0;
-    off[2] = 1;
-    return 3;
-  }
-  off[0] = 0;
-  if (n == 2) {
-    off[1] = 1;
-    return 2;
-  }
-  return 1;
-}
-
 /* The candidate neighbours of a sphere in `cell` as ranges of the cell-ordered arrays: in
  * each of the (up to) 9 rows of the stencil, the three cells ix - 1, ix, ix + 1 are
  * consecutive in cell order, so their spheres are one range — two where the row wraps
@@ -219,22 +160,22 @@ static int axis_offsets(int n, int periodic, int off[3])
  * of ranges (at most 18); *ncand is the number of candidates. */
 static int stencil_ranges(const osp_cells *c, int cell, int lo[18], int hi[18], int *ncand)
 {
+  const osp_grid *g = &c->grid;
   const int *cs = c->cell_start;
-  const int ncx = c->ncx, ncy = c->ncy;
+  const int ncx = g->nx, ncy = g->ny, periodic = g->periodic;
   const int ix = cell % ncx, iy = (cell / ncx) % ncy, iz = cell / (ncx * ncy);
   int oy[3];
-  const int noy = axis_offsets(ncy, c->periodic, oy);
+  const int noy = osp_grid_offsets(ncy, 1, periodic, oy);
   int nr = 0, cnt = 0;
   for (int dz = -1; dz <= 1; dz++) {
-    const int kz = iz + dz;
-    if (kz < 0 || kz >= c->ncz) continue;
+    const int kz = osp_grid_step(iz, dz, g->nz, 0);
+    if (kz < 0) continue;
     for (int b = 0; b < noy; b++) {
-      int ky = iy + oy[b];
-      if (c->periodic) ky = wrap_index(ky, ncy);
-      else if (ky < 0 || ky >= ncy) continue;
-      const int row = (kz * ncy + ky) * ncx;
+      const int ky = osp_grid_step(iy, oy[b], ncy, periodic);
+      if (ky < 0) continue;
+      const int row = osp_grid_index(g, 0, ky, kz);
       int a0, a1, w0 = 0, w1 = 0; /* cells [a0, a1] of the row, and [w0, w1) wrapped */
-      if (!c->periodic) {
+      if (!periodic) {
         a0 = ix > 0 ? ix - 1 : 0;
         a1 = ix < ncx - 1 ? ix + 1 : ncx - 1;
       } else if (ncx <= 3) {
@@ -340,8 +281,9 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
   int *restrict gb = nl->gb, *restrict gid = nl->gid;
   const int *restrict sorted = c->sorted, *restrict cell_of = c->cell_of;
   const double skin = nl->skin;
-  const double lx = c->periodic ? c->lx : 0.0, ly = c->periodic ? c->ly : 0.0;
-  const double ilx = c->periodic ? 1.0 / c->lx : 0.0, ily = c->periodic ? 1.0 / c->ly : 0.0;
+  const osp_grid *g = &c->grid;
+  const double lx = g->periodic ? g->lx : 0.0, ly = g->periodic ? g->ly : 0.0;
+  const double ilx = g->periodic ? 1.0 / g->lx : 0.0, ily = g->periodic ? 1.0 / g->ly : 0.0;
   int fail = 0; /* 1: a buffer could not grow; 2: the list would overflow int; 3: no memory for it */
   size_t total = 0;
 #pragma omp parallel if (n > OSP_PAR_MIN)

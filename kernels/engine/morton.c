@@ -52,7 +52,7 @@ int osp_morton_sort(osp_system *s, const osp_cells *c)
   }
   for (int b = 0; b < s->nbody; b++) {
     int ix, iy, iz;
-    osp_cells_coords(c, s->X[b], s->Y[b], s->Z[b], &ix, &iy, &iz);
+    osp_grid_coords(&c->grid, s->X[b], s->Y[b], s->Z[b], &ix, &iy, &iz);
     k[b].key = osp_morton_key((uint32_t)ix, (uint32_t)iy, (uint32_t)iz);
     k[b].idx = b;
   }

@@ -2,63 +2,75 @@
  *
  * Orientations are uniform on SO(3): a quaternion of four independent normal deviates,
  * normalised (Shoemake).  Candidates are tested against the spheres already placed through a
- * hashed cell grid of edge 2 rmax (each cell a linked list), so a test costs O(spheres per
- * body x 27 cells).  Up to 1000 N candidates are tried before giving up with an error (the
- * column is too dense: lower phi_column; the pour then retries in a taller column).  In a
- * cylinder every sphere is tested against the wall, not the body's bounding sphere. */
+ * cell grid of edge >= 2 rmax (grid.h; each cell a linked list, grown as bodies are placed),
+ * so a test costs O(spheres per body x 27 cells).  Up to 1000 N candidates are tried before
+ * giving up with an error (the column is too dense: lower phi_column; the pour then retries
+ * in a taller column).  In a cylinder every sphere is tested against the wall, not the body's
+ * bounding sphere. */
 #include "ospack/insert.h"
 
 #include "ospack/error.h"
+#include "ospack/grid.h"
 #include "ospack/rigid.h"
 #include "ospack/real.h"
 #include "ospack/rng.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 
-typedef struct grid {
-  int nx, ny, nz;
-  double cx, cy, cz, z0;
-  int *head; /* [nx ny nz] first sphere in each cell, -1 for none */
-  int *next; /* [nsph] next sphere in the same cell */
-} grid;
+/* The spheres placed so far, in linked cells of edge >= 2 rmax (grid.h). */
+typedef struct placed {
+  osp_grid g;
+  int ox[3], oy[3], nox, noy; /* the distinct neighbour-cell offsets in x and y */
+  int *head;                  /* [ncell] the last sphere added to each cell, -1 for none */
+  int *next;                  /* [nsph] the sphere added to the same cell before it */
+} placed;
 
-static int cell_index(const grid *g, const osp_system *s, double x, double y, double z, int *ix,
-                      int *iy, int *iz)
+/* Linked cells for the layer [z_bottom, z_bottom + H] of a column that will hold nsph
+ * spheres, holding the spheres placed below it that reach into it (a new sphere's lowest
+ * point is at least z_bottom - bound_r). */
+static int placed_init(placed *pl, const osp_system *s, int nsph, int first, double z_bottom,
+                       double H)
 {
-  int i = (int)floor(x / g->cx), j = (int)floor(y / g->cy), k = (int)floor((z - g->z0) / g->cz);
-  if (s->periodic) {
-    i %= g->nx; if (i < 0) i += g->nx;
-    j %= g->ny; if (j < 0) j += g->ny;
-  } else {
-    i = i < 0 ? 0 : (i >= g->nx ? g->nx - 1 : i);
-    j = j < 0 ? 0 : (j >= g->ny ? g->ny - 1 : j);
+  const double edge = 2.0 * s->rmax, z0 = z_bottom - s->bound_r - edge;
+  pl->head = pl->next = NULL;
+  OSP_TRY(osp_grid_plan(&pl->g, "insertion grid", s->lx, s->ly, s->periodic, edge, INT_MAX,
+                        OSP_GRID_XFAST, 5e8));
+  OSP_TRY(osp_grid_cover_z(&pl->g, "insertion grid", z0, z0 + H + 2.0 * s->bound_r + 2.0 * edge,
+                           edge, 5e8));
+  pl->nox = osp_grid_offsets(pl->g.nx, 1, s->periodic, pl->ox);
+  pl->noy = osp_grid_offsets(pl->g.ny, 1, s->periodic, pl->oy);
+  pl->head = malloc((size_t)pl->g.ncell * sizeof *pl->head);
+  pl->next = malloc((size_t)nsph * sizeof *pl->next);
+  if (!pl->head || !pl->next) {
+    free(pl->head);
+    free(pl->next);
+    return OSP_ERROR(OSP_ENOMEM, "out of memory for the insertion grid");
   }
-  k = k < 0 ? 0 : (k >= g->nz ? g->nz - 1 : k);
-  *ix = i;
-  *iy = j;
-  *iz = k;
-  return (k * g->ny + j) * g->nx + i;
+  osp_grid_link_clear(&pl->g, pl->head);
+  for (int i = 0; i < first; i++)
+    if (s->z[i] + s->r[i] > z_bottom - s->bound_r)
+      osp_grid_link(&pl->g, pl->head, pl->next, i, s->x[i], s->y[i], s->z[i]);
+  return OSP_OK;
 }
 
 /* Does a sphere at (x, y, z) of radius r overlap any placed sphere? */
-static int overlaps(const grid *g, const osp_system *s, double x, double y, double z, double r)
+static int overlaps(const placed *pl, const osp_system *s, double x, double y, double z, double r)
 {
+  const osp_grid *g = &pl->g;
   int ix, iy, iz;
-  cell_index(g, s, x, y, z, &ix, &iy, &iz);
+  osp_grid_coords(g, x, y, z, &ix, &iy, &iz);
   for (int dk = -1; dk <= 1; dk++) {
-    int k = iz + dk;
-    if (k < 0 || k >= g->nz) continue;
-    for (int dj = -1; dj <= 1; dj++) {
-      int j = iy + dj;
-      if (s->periodic) j = (j + g->ny) % g->ny;
-      else if (j < 0 || j >= g->ny) continue;
-      for (int di = -1; di <= 1; di++) {
-        int i = ix + di;
-        if (s->periodic) i = (i + g->nx) % g->nx;
-        else if (i < 0 || i >= g->nx) continue;
-        /* with fewer than 3 cells along an axis, offsets repeat a cell: harmless here */
-        for (int p = g->head[(k * g->ny + j) * g->nx + i]; p >= 0; p = g->next[p]) {
+    const int k = osp_grid_step(iz, dk, g->nz, 0);
+    if (k < 0) continue;
+    for (int b = 0; b < pl->noy; b++) {
+      const int j = osp_grid_step(iy, pl->oy[b], g->ny, g->periodic);
+      if (j < 0) continue;
+      for (int a = 0; a < pl->nox; a++) {
+        const int i = osp_grid_step(ix, pl->ox[a], g->nx, g->periodic);
+        if (i < 0) continue;
+        for (int p = pl->head[osp_grid_index(g, i, j, k)]; p >= 0; p = pl->next[p]) {
           double dx = x - s->x[p], dy = y - s->y[p], dz = z - s->z[p];
           if (s->periodic) {
             dx -= s->lx * rint(dx / s->lx);
@@ -95,36 +107,8 @@ int osp_insert_layer(osp_system *s, int b0, int b1, double z_bottom, double H, o
     rcom = s->cyl_R + (best < 0 ? best : 0.0);
     if (rcom < rin) rcom = rin;
   }
-  grid g;
-  double edge = 2.0 * s->rmax;
-  g.nx = (int)fmax(1.0, floor(s->lx / edge));
-  g.ny = (int)fmax(1.0, floor(s->ly / edge));
-  g.z0 = z_bottom - s->bound_r - edge;
-  double zspan = H + 2.0 * s->bound_r + 2.0 * edge;
-  g.nz = (int)fmax(1.0, ceil(zspan / edge));
-  if ((double)g.nx * g.ny * g.nz > 5e8)
-    return OSP_ERROR(OSP_ERANGE, "insertion layer of %.3g m needs too many cells", H);
-  g.cx = s->lx / g.nx;
-  g.cy = s->ly / g.ny;
-  g.cz = edge;
-  size_t ncell = (size_t)g.nx * g.ny * g.nz;
-  int nsph = s->first[b1 - 1] + s->count[b1 - 1];
-  g.head = malloc(ncell * sizeof *g.head);
-  g.next = malloc((size_t)nsph * sizeof *g.next);
-  if (!g.head || !g.next) {
-    free(g.head);
-    free(g.next);
-    return OSP_ERROR(OSP_ENOMEM, "out of memory for the insertion grid");
-  }
-  for (size_t c = 0; c < ncell; c++) g.head[c] = -1;
-  /* the spheres already placed that reach into the layer (a new sphere's lowest point is at
-   * least z_bottom - bound_r) */
-  for (int i = 0; i < s->first[b0]; i++)
-    if (s->z[i] + s->r[i] > z_bottom - s->bound_r) {
-      int ix, iy, iz, c = cell_index(&g, s, s->x[i], s->y[i], s->z[i], &ix, &iy, &iz);
-      g.next[i] = g.head[c];
-      g.head[c] = i;
-    }
+  placed pl;
+  OSP_TRY(placed_init(&pl, s, s->first[b1 - 1] + s->count[b1 - 1], s->first[b0], z_bottom, H));
   long tries = 0, max_tries = 1000L * (b1 - b0) + 10000;
   double top = -INFINITY;
   int status = OSP_OK;
@@ -159,7 +143,7 @@ int osp_insert_layer(osp_system *s, int b0, int b1, double z_bottom, double H, o
         double px = X + A[0] * s->ox[i] + A[1] * s->oy[i] + A[2] * s->oz[i];
         double py = Y + A[3] * s->ox[i] + A[4] * s->oy[i] + A[5] * s->oz[i];
         double pz = Z + A[6] * s->ox[i] + A[7] * s->oy[i] + A[8] * s->oz[i];
-        if (pz < s->r[i] || overlaps(&g, s, px, py, pz, s->r[i])) ok = 0;
+        if (pz < s->r[i] || overlaps(&pl, s, px, py, pz, s->r[i])) ok = 0;
         if (!s->periodic) {
           double ex = px - s->cyl_R, ey = py - s->cyl_R, rw = s->cyl_R - s->r[i];
           if (ex * ex + ey * ey > rw * rw) ok = 0;
@@ -179,16 +163,14 @@ int osp_insert_layer(osp_system *s, int b0, int b1, double z_bottom, double H, o
       s->VX[b] = s->VY[b] = s->VZ[b] = 0.0;
       s->Lb1[b] = s->Lb2[b] = s->Lb3[b] = 0.0;
       for (int i = i0; i < i0 + s->count[b]; i++) {
-        int ix, iy, iz, c = cell_index(&g, s, s->x[i], s->y[i], s->z[i], &ix, &iy, &iz);
-        g.next[i] = g.head[c];
-        g.head[c] = i;
+        osp_grid_link(&pl.g, pl.head, pl.next, i, s->x[i], s->y[i], s->z[i]);
         top = fmax(top, s->z[i] + s->r[i]);
       }
       break;
     }
   }
-  free(g.head);
-  free(g.next);
+  free(pl.head);
+  free(pl.next);
   if (status == OSP_OK && z_top) *z_top = top;
   return status;
 }

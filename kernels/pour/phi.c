@@ -19,6 +19,7 @@
 
 #include "ospack/cells.h"
 #include "ospack/error.h"
+#include "ospack/grid.h"
 
 #include <gsl/gsl_qrng.h>
 #include <math.h>
@@ -124,22 +125,21 @@ static int region_build(region *g, const osp_system *s, double zlo, double zhi)
 static int inside_any(const region *g, const osp_system *s, double px, double py, double pz)
 {
   const osp_cells *c = g->cells;
-  int ix, iy, iz;
-  osp_cells_coords(c, px, py, pz, &ix, &iy, &iz);
+  const osp_grid *gr = &c->grid;
+  int ix, iy, iz, ox[3], oy[3];
+  osp_grid_coords(gr, px, py, pz, &ix, &iy, &iz);
+  const int nox = osp_grid_offsets(gr->nx, 1, gr->periodic, ox);
+  const int noy = osp_grid_offsets(gr->ny, 1, gr->periodic, oy);
   for (int dz = -1; dz <= 1; dz++) {
-    int kz = iz + dz;
-    if (kz < 0 || kz >= c->ncz) continue;
-    for (int dy = -1; dy <= 1; dy++) {
-      int ky = iy + dy;
-      if (c->periodic) ky = (ky + c->ncy) % c->ncy;
-      else if (ky < 0 || ky >= c->ncy) continue;
-      if (c->periodic && c->ncy == 2 && dy == 1) continue; /* the -1 neighbour is the same cell */
-      for (int dx = -1; dx <= 1; dx++) {
-        int kx = ix + dx;
-        if (c->periodic) kx = (kx + c->ncx) % c->ncx;
-        else if (kx < 0 || kx >= c->ncx) continue;
-        if (c->periodic && c->ncx == 2 && dx == 1) continue;
-        int cc = (kz * c->ncy + ky) * c->ncx + kx;
+    const int kz = osp_grid_step(iz, dz, gr->nz, 0);
+    if (kz < 0) continue;
+    for (int b = 0; b < noy; b++) {
+      const int ky = osp_grid_step(iy, oy[b], gr->ny, gr->periodic);
+      if (ky < 0) continue;
+      for (int a = 0; a < nox; a++) {
+        const int kx = osp_grid_step(ix, ox[a], gr->nx, gr->periodic);
+        if (kx < 0) continue;
+        const int cc = osp_grid_index(gr, kx, ky, kz);
         for (int p = c->cell_start[cc]; p < c->cell_start[cc + 1]; p++) {
           int j = c->sorted[p];
           double ex = px - g->x[j], ey = py - g->y[j], ez = pz - g->z[j];

@@ -373,7 +373,7 @@ static void test_memory_order(void **state)
   uint64_t prev = 0;
   for (int b = 0; b < s->nbody; b++) {
     int ix, iy, iz;
-    osp_cells_coords(sim->cells, s->X[b], s->Y[b], s->Z[b], &ix, &iy, &iz);
+    osp_grid_coords(&sim->cells->grid, s->X[b], s->Y[b], s->Z[b], &ix, &iy, &iz);
     uint64_t key = osp_morton_key(ix, iy, iz);
     assert_true(key >= prev);
     prev = key;

@@ -1,7 +1,7 @@
 /** \file main.c  `ospack`: dispatch to the subcommands (a flat table, see commands.h). */
 #include "commands.h"
 #include "ospack/config.h"
-#include "ospack/real.h"
+#include "ospack/exec.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -30,9 +30,12 @@ static void usage(FILE *fp)
   fprintf(fp, "\n  --version  print version, compiler and flags\n  --help     this text\n");
 }
 
-/* OSPACK_PAR_MIN: the loop length below which the kernels run on one thread (real.h). */
-static int par_min_from_env(void)
+/* The execution settings the environment asks for, read once for every command: the defaults
+ * (osp_exec_defaults), and from OSPACK_PAR_MIN, when it is set, par_min (exec.h: the sphere
+ * count up to which a system runs on one thread).  0, or 1 with the problem printed. */
+static int exec_from_env(osp_exec *ex)
 {
+  osp_exec_defaults(ex);
   const char *v = getenv("OSPACK_PAR_MIN");
   if (!v) return 0;
   char *end;
@@ -42,13 +45,14 @@ static int par_min_from_env(void)
     fprintf(stderr, "ospack: OSPACK_PAR_MIN='%s' must be an integer in [0, 1e9]\n", v);
     return 1;
   }
-  osp_par_min = (int)n;
+  ex->par_min = (int)n;
   return 0;
 }
 
 int main(int argc, char **argv)
 {
-  if (par_min_from_env()) return 1;
+  cli_context cx = {.check_only = 0};
+  if (exec_from_env(&cx.exec)) return 1;
   if (argc < 2) {
     usage(stderr);
     return 1;
@@ -62,7 +66,7 @@ int main(int argc, char **argv)
     return 0;
   }
   for (int i = 0; i < ncommands; i++)
-    if (strcmp(argv[1], commands[i].name) == 0) return commands[i].run(argc - 1, argv + 1);
+    if (strcmp(argv[1], commands[i].name) == 0) return commands[i].run(argc - 1, argv + 1, &cx);
   fprintf(stderr, "ospack: unknown command '%s' (see ospack --help)\n", argv[1]);
   return 1;
 }

@@ -7,7 +7,6 @@
 #include "ospack/error.h"
 #include "ospack/fileio.h"
 #include "ospack/pour.h"
-#include "ospack/real.h"
 #include "ospack/rigid.h"
 #include "ospack/timer.h"
 
@@ -31,6 +30,7 @@ void bench_template_defaults(bench_template_config *c)
   c->ramp_time[0] = 0.03;
   c->ramp_E[1] = 1.0;
   c->ramp_time[1] = 0.02;
+  osp_exec_defaults(&c->exec);
 }
 
 void bench_template_free(bench_template *t)
@@ -63,6 +63,7 @@ static int template_pour(bench_template *t, const osp_shape *shape, const bench_
   pc.t_max = c->t_max;
   pc.phi_column = c->column_phi;
   pc.phi_points = 20000;
+  pc.exec = c->exec;
   osp_pour_result res;
   osp_sim *sim = NULL;
   double t0 = osp_wtime();
@@ -154,7 +155,7 @@ static int cmp_long(const void *a, const void *b)
 }
 
 int bench_bed_create(osp_sim **out, const bench_template *t, int particles, const osp_params *par_in,
-                     long relax, bench_bed_info *info)
+                     const osp_exec *ex, long relax, bench_bed_info *info)
 {
   *out = NULL;
   memset(info, 0, sizeof *info);
@@ -206,7 +207,7 @@ int bench_bed_create(osp_sim **out, const bench_template *t, int particles, cons
   double tc = osp_hertz_contact_time(0.5 * s->mass[0], 0.5 * s->rmax, s->hertz.E_star, 1.0);
   s->dt = par.dt > 0 ? par.dt : tc / 50.0;
   osp_sim *sim = NULL;
-  st = osp_sim_create(&sim, s, NULL);
+  st = osp_sim_create(&sim, s, ex);
   if (st) {
     osp_system_destroy(&s);
     return st;

@@ -41,6 +41,7 @@ typedef struct bench_template_config {
   double column_phi;   //!< packing fraction of the insertion column (0.3)
   double ramp_E[BENCH_RAMP_STAGES];    //!< E scale of each relaxation stage after the pour (0.1, 1)
   double ramp_time[BENCH_RAMP_STAGES]; //!< simulated time of each stage [s] (0.03, 0.02; 0 skips)
+  osp_exec exec;       //!< execution settings of the pour (osp_exec_defaults)
 } bench_template_config;
 
 void bench_template_defaults(bench_template_config *c);
@@ -77,9 +78,10 @@ typedef struct bench_bed_info {
 } bench_bed_info;
 
 /** Build an N-body bed from a template at the parameters `par` (NULL: osp_params_defaults,
- *  real stiffness) and run `relax` steps.  par->dt > 0 overrides the time step. */
+ *  real stiffness), simulated with the execution settings ex (NULL: osp_exec_defaults), and
+ *  run `relax` steps.  par->dt > 0 overrides the time step. */
 int bench_bed_create(osp_sim **sim, const bench_template *t, int particles, const osp_params *par,
-                     long relax, bench_bed_info *info);
+                     const osp_exec *ex, long relax, bench_bed_info *info);
 
 /** Bytes per sphere of the whole simulation: system arrays (osp_system_bytes_per_sphere), the
  *  neighbour list (allocated entries and offsets) and the cell grid (per-sphere arrays and the

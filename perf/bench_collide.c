@@ -30,6 +30,7 @@ void bench_collide_defaults(bench_collide_config *c)
   c->stiffness = 0.01;
   c->phases = 8;
   c->ref_frac = 2000.0;
+  osp_exec_defaults(&c->exec);
 }
 
 int bench_collide_design_speed(double *v)
@@ -287,8 +288,8 @@ static int watch_impact(osp_sim *sim, impact_watch *iw, bench_impact *out)
   return OSP_OK;
 }
 
-int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, double v, double dt,
-                     double phase, bench_impact *out)
+int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, const osp_exec *ex,
+                     double v, double dt, double phase, bench_impact *out)
 {
   memset(out, 0, sizeof *out);
   osp_params par = *par_in;
@@ -314,7 +315,7 @@ int bench_impact_run(const bench_impact_case *ic, const osp_params *par_in, doub
   contact_masses(s, nb, &iw.fc, out);
   s->dt = dt;
   osp_sim *sim = NULL;
-  int st = osp_sim_create(&sim, s, NULL);
+  int st = osp_sim_create(&sim, s, ex);
   if (st) {
     osp_system_destroy(&s);
     return st;
@@ -345,17 +346,19 @@ typedef struct phase_stats {
   int touched_max, episodes_max;
 } phase_stats;
 
-/* Every phase of one impact at (v, dt); CSV lines when csv is set. */
-static int run_phases(const bench_impact_case *ic, const osp_params *par, double v, double v_design,
-                      double frac, double dt, double e_against, int phases, const char *geometry,
-                      FILE *csv, phase_stats *ps)
+/* Every phase of one impact at (v, dt) (c->phases of them, simulated with c->exec); CSV lines
+ * when csv is set. */
+static int run_phases(const bench_collide_config *c, const bench_impact_case *ic,
+                      const osp_params *par, double v, double v_design, double frac, double dt,
+                      double e_against, const char *geometry, FILE *csv, phase_stats *ps)
 {
+  const int phases = c->phases;
   memset(ps, 0, sizeof *ps);
   ps->min = INFINITY;
   ps->max = -INFINITY;
   for (int k = 0; k < phases; k++) {
     bench_impact im;
-    OSP_TRY(bench_impact_run(ic, par, v, dt, (k + 0.5) / phases, &im));
+    OSP_TRY(bench_impact_run(ic, par, &c->exec, v, dt, (k + 0.5) / phases, &im));
     if (k == 0) ps->first = im;
     ps->mean += im.e_n / phases;
     ps->energy += im.energy_ratio / phases;
@@ -414,8 +417,8 @@ static int sphere_tables(const bench_collide_config *c, const osp_params *base, 
         for (int f = 0; f <= c->nfrac; f++) {
           double frac = f < c->nfrac ? c->fracs[f] : c->ref_frac;
           phase_stats ps;
-          OSP_TRY(run_phases(&cases[g], &par, v, v_design, frac, tcd / frac, par.e, c->phases,
-                             "sphere", csv, &ps));
+          OSP_TRY(run_phases(c, &cases[g], &par, v, v_design, frac, tcd / frac, par.e, "sphere",
+                             csv, &ps));
           if (f < c->nfrac) steps[f] = ps.steps;
           fprintf(out, f < c->nfrac ? "  %+9.3f" : "  %+9.4f", 100.0 * ps.worst);
         }
@@ -490,8 +493,8 @@ static int trimer_table(const bench_collide_config *c, const osp_params *base, d
     fprintf(out, "  %s\n", "steps at frac");
     for (int k = 0; k < NCASE; k++) {
       phase_stats ref;
-      OSP_TRY(run_phases(&cs[k], &par, v_design, v_design, c->ref_frac, tcd / c->ref_frac, par.e,
-                         c->phases, "trimer", csv, &ref));
+      OSP_TRY(run_phases(c, &cs[k], &par, v_design, v_design, c->ref_frac, tcd / c->ref_frac,
+                         par.e, "trimer", csv, &ref));
       double meff = ref.first.m_eff / ref.first.m_star;
       if (cs[k].symmetric > 1) meff = 1.0 / cs[k].symmetric;
       char pred[16] = "-";
@@ -508,8 +511,8 @@ static int trimer_table(const bench_collide_config *c, const osp_params *base, d
       double steps[BENCH_COLLIDE_MAX];
       for (int f = 0; f < c->nfrac; f++) {
         phase_stats ps;
-        OSP_TRY(run_phases(&cs[k], &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f],
-                           ref.mean, c->phases, "trimer", csv, &ps));
+        OSP_TRY(run_phases(c, &cs[k], &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f],
+                           ref.mean, "trimer", csv, &ps));
         steps[f] = ps.steps;
         fprintf(out, "  %+9.3f", 100.0 * ps.worst);
       }
@@ -583,8 +586,8 @@ static int scheme_table(const bench_collide_config *c, const osp_params *base, d
     const double tcd = osp_hertz_contact_time(0.5 * m, 0.5 * sph.r[0], h.E_star, v_design);
     for (int f = 0; f < c->nfrac; f++) {
       phase_stats ps;
-      OSP_TRY(run_phases(&pair, &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f], par.e,
-                         c->phases, "sphere", NULL, &ps));
+      OSP_TRY(run_phases(c, &pair, &par, v_design, v_design, c->fracs[f], tcd / c->fracs[f],
+                         par.e, "sphere", NULL, &ps));
       double se = 0.0, sp = 0.0;
       for (int k = 0; k < c->phases; k++) {
         se += scaled_restitution(h.alpha, s_c / c->fracs[f], (k + 0.5) / c->phases, 0) / c->phases;

@@ -30,6 +30,7 @@
 #ifndef OSPACK_PERF_BENCH_COLLIDE_H
 #define OSPACK_PERF_BENCH_COLLIDE_H
 
+#include "ospack/exec.h"
 #include "ospack/shape.h"
 #include "ospack/system.h"
 
@@ -50,6 +51,7 @@ typedef struct bench_collide_config {
   double stiffness; //!< E scale (0.01, the pour's default)
   int phases;       //!< first-touch phases within a step (8)
   double ref_frac;  //!< t_c / dt of the dt -> 0 reference (2000)
+  osp_exec exec;    //!< execution settings of every impact's simulation (osp_exec_defaults)
 } bench_collide_config;
 
 void bench_collide_defaults(bench_collide_config *c);
@@ -81,9 +83,10 @@ typedef struct bench_impact_case {
 
 /** Run one impact at approach speed v (of the bodies: the falling body's speed, or the
  *  relative speed of the pair) with time step dt, the first touch at `phase` in (0, 1) of a
- *  step after the first full step.  par: material and e (g is set to 0). */
-int bench_impact_run(const bench_impact_case *ic, const osp_params *par, double v, double dt,
-                     double phase, bench_impact *out);
+ *  step after the first full step.  par: material and e (g is set to 0); ex: the execution
+ *  settings of its simulation (NULL: osp_exec_defaults). */
+int bench_impact_run(const bench_impact_case *ic, const osp_params *par, const osp_exec *ex,
+                     double v, double dt, double phase, bench_impact *out);
 
 /** The collision suite: the head-on sphere tables, the trimer table, printed to `out` with the
  *  parameters; every impact as one CSV line to `csv` when not NULL.  Returns OSP_OK or the

@@ -87,6 +87,7 @@ void bench_drift_defaults(bench_drift_config *c)
   c->t_run = 0.5;
   c->samples = 200;
   c->real = 1;
+  osp_exec_defaults(&c->exec);
 }
 
 enum { NSTATE = 13 }; /* X Y Z q0 q1 q2 q3 VX VY VZ Lb1 Lb2 Lb3 */
@@ -118,8 +119,9 @@ static int bed_capture(bed *bd, const osp_system *s)
   return OSP_OK;
 }
 
-/* A simulation of the bed at parameters par and time step dt. */
-static int bed_sim(const bed *bd, const osp_params *par, double dt, osp_sim **sim)
+/* A simulation of the bed at parameters par and time step dt, with the execution settings ex. */
+static int bed_sim(const bed *bd, const osp_params *par, const osp_exec *ex, double dt,
+                   osp_sim **sim)
 {
   osp_system *s = NULL;
   OSP_TRY(osp_system_create(&s, &bd->shape, bd->n, bd->L, bd->L, par));
@@ -131,7 +133,7 @@ static int bed_sim(const bed *bd, const osp_params *par, double dt, osp_sim **si
     s->Lb1[b] = p[10], s->Lb2[b] = p[11], s->Lb3[b] = p[12];
   }
   s->dt = dt;
-  int st = osp_sim_create(sim, s, NULL);
+  int st = osp_sim_create(sim, s, ex);
   if (st) osp_system_destroy(&s);
   return st;
 }
@@ -150,6 +152,7 @@ static int soft_bed(const bench_drift_config *c, bed *bd, double *v_design, doub
   pc.box_d = c->box_d;
   pc.t_max = c->settle;
   pc.phi_points = 20000;
+  pc.exec = c->exec;
   osp_pour_result res;
   osp_sim *sim = NULL;
   double t0 = osp_wtime();
@@ -168,12 +171,14 @@ static int soft_bed(const bench_drift_config *c, bed *bd, double *v_design, doub
 
 /* The real-stiffness bed: the benchmark template (E x 0.01 pour, ramp to the real E), relaxed
  * with the damping on for 0.02 s. */
-static int real_bed(const bed *soft, double v_design, bed *bd, double *seconds)
+static int real_bed(const bench_drift_config *c, const bed *soft, double v_design, bed *bd,
+                    double *seconds)
 {
   double t0 = osp_wtime();
   bench_template_config tc;
   bench_template_defaults(&tc);
   tc.particles = soft->n;
+  tc.exec = c->exec;
   bench_template t;
   OSP_TRY(bench_template_pour(&t, &soft->shape, &tc));
   bd->name = "real E";
@@ -202,7 +207,7 @@ static int real_bed(const bed *soft, double v_design, bed *bd, double *seconds)
     rmax = fmax(rmax, bd->shape.r[k]);
   bd->t_contact = osp_hertz_contact_time(0.5 * m, 0.5 * rmax, h.E_star, v_design);
   osp_sim *sim = NULL;
-  OSP_TRY(bed_sim(bd, &par, bd->t_contact / 50.0, &sim));
+  OSP_TRY(bed_sim(bd, &par, &c->exec, bd->t_contact / 50.0, &sim));
   int st = osp_sim_run(sim, (long)ceil(0.02 / sim->sys->dt));
   if (!st) st = osp_sim_check(sim, 0.1);
   if (!st) {
@@ -242,7 +247,7 @@ static int drift_bed(const bench_drift_config *c, const bed *bd, FILE *out, FILE
   for (int f = 0; f < c->nfrac && !st; f++) {
     const double dt = bd->t_contact / c->fracs[f];
     osp_sim *sim = NULL;
-    if ((st = bed_sim(bd, &par, dt, &sim)) != OSP_OK) break;
+    if ((st = bed_sim(bd, &par, &c->exec, dt, &sim)) != OSP_OK) break;
     osp_system *s = sim->sys;
     long contacts;
     const double el0 = bench_elastic_energy(s, sim->nl, &contacts),
@@ -305,7 +310,7 @@ int bench_drift_run(const bench_drift_config *c, FILE *out, FILE *csv)
           soft.n, c->settle, 1e3 * soft.L, sec, v_design, 1e6 * soft.t_contact);
   int st = OSP_OK;
   if (c->real) {
-    st = real_bed(&soft, v_design, &real, &sec);
+    st = real_bed(c, &soft, v_design, &real, &sec);
     if (!st)
       fprintf(out,
               "  real-E bed: the benchmark template (%d trimers, ramped to E = %.3g Pa), relaxed "
@@ -342,6 +347,7 @@ void bench_approach_defaults(bench_approach_config *c)
   c->every = 5;
   c->adaptive = 0;
   c->phi_points = 4000000;
+  osp_exec_defaults(&c->exec);
   const double fr[] = {50, 40, 30, 20, 15, 10};
   c->nfrac = 6;
   memcpy(c->fracs, fr, sizeof fr);
@@ -494,7 +500,7 @@ static int approach_setup(approach_run *A)
   A->mgd = A->m * A->par.g * A->sh.d_bounding;
   s->dt = A->dt;
   osp_sim *sim = NULL;
-  if ((st = osp_sim_create(&sim, s, NULL)) != OSP_OK) {
+  if ((st = osp_sim_create(&sim, s, &c->exec)) != OSP_OK) {
     osp_system_destroy(&s);
     return st;
   }

@@ -34,6 +34,7 @@
 #define OSPACK_PERF_BENCH_DRIFT_H
 
 #include "ospack/cells.h"
+#include "ospack/exec.h"
 #include "ospack/system.h"
 
 #include <stdint.h>
@@ -58,6 +59,7 @@ typedef struct bench_drift_config {
   double t_run;  //!< simulated time at each frac [s] (0.5)
   int samples;   //!< energy samples per run (200)
   int real;      //!< 1: also the bed at the real E (1)
+  osp_exec exec; //!< execution settings of every pour and simulation of the suite (osp_exec_defaults)
 } bench_drift_config;
 
 void bench_drift_defaults(bench_drift_config *c);
@@ -76,6 +78,7 @@ typedef struct bench_approach_config {
   int nfrac;
   int adaptive;    //!< 1: step with dt re-chosen after every look, t_c(2 |v|max) / dt_frac (0)
   long phi_points; //!< Sobol points for phi at the end (0: none) (4e6)
+  osp_exec exec;   //!< execution settings of the pour's simulation (osp_exec_defaults)
 } bench_approach_config;
 
 void bench_approach_defaults(bench_approach_config *c);

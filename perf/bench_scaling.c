@@ -32,7 +32,8 @@ static int write_csv(const char *path, const bench_scaling_point *p, int n)
 }
 
 int bench_scaling_run(const bench_template *t, const int *sizes, int nsizes, int repeats, long steps,
-                      long relax, const char *csv_path, bench_table *tab, bench_scaling_point *pts, FILE *out)
+                      long relax, const osp_exec *ex, const char *csv_path, bench_table *tab,
+                      bench_scaling_point *pts, FILE *out)
 {
   if (nsizes < 1 || nsizes > BENCH_SCALING_MAX) return OSP_ERROR(OSP_ERANGE, "1 to %d sizes", BENCH_SCALING_MAX);
   if (repeats < 1) repeats = 1;
@@ -58,7 +59,7 @@ int bench_scaling_run(const bench_template *t, const int *sizes, int nsizes, int
   int st = OSP_OK;
   for (int k = 0; k < nsizes && !st; k++) {
     bench_bed_info bi;
-    st = bench_bed_create(&sim[k], t, sizes[k], NULL, relax, &bi);
+    st = bench_bed_create(&sim[k], t, sizes[k], NULL, ex, relax, &bi);
     if (!st) {
       p[k].bed_seconds = bi.seconds;
       b0[k] = sim[k]->nl->builds;

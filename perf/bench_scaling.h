@@ -35,9 +35,11 @@ typedef struct bench_scaling_point {
   double bed_seconds;     //!< building the bed
 } bench_scaling_point;
 
-/** Time the sizes given (nsizes <= BENCH_SCALING_MAX) on the current thread count; rows to tab,
- *  a table to out, the points to pts (may be NULL), and a CSV to csv_path when not NULL. */
+/** Time the sizes given (nsizes <= BENCH_SCALING_MAX) on the current thread count, each bed
+ *  simulated with the execution settings ex (NULL: osp_exec_defaults); rows to tab, a table to
+ *  out, the points to pts (may be NULL), and a CSV to csv_path when not NULL. */
 int bench_scaling_run(const bench_template *t, const int *sizes, int nsizes, int repeats, long steps,
-                      long relax, const char *csv_path, bench_table *tab, bench_scaling_point *pts, FILE *out);
+                      long relax, const osp_exec *ex, const char *csv_path, bench_table *tab,
+                      bench_scaling_point *pts, FILE *out);
 
 #endif

@@ -40,6 +40,7 @@ void bench_steps_defaults(bench_steps_config *c)
   c->steps = 0;
   c->relax = 200;
   c->phi_points = 200000;
+  osp_exec_defaults(&c->exec);
 }
 
 int bench_inner_for(bench_fn fn, void *ctx, double target)
@@ -85,13 +86,15 @@ static void k_neigh(void *p)
 {
   step_ctx *c = p;
   osp_system *s = c->sim->sys;
-  keep_status(c, osp_neigh_build(c->sim->nl, c->sim->cells, s->x, s->y, s->z, s->r, s->body, s->nsph));
+  keep_status(c, osp_neigh_build(c->sim->nl, c->sim->cells, s->x, s->y, s->z, s->r, s->body, s->nsph,
+                                 c->sim->exec.par_min));
 }
 
 static void k_scan(void *p)
 {
   step_ctx *c = p;
-  keep_status(c, osp_contact_candidates(c->sim->sys, c->sim->nl, c->sim->plan, c->sim->skin2));
+  keep_status(c, osp_contact_candidates(c->sim->sys, c->sim->nl, c->sim->plan, c->sim->skin2,
+                                        &c->sim->exec));
 }
 
 static void k_force(void *p)
@@ -110,21 +113,22 @@ static void k_kick(void *p)
 {
   step_ctx *c = p;
   c->sign = -c->sign;
-  osp_rigid_kick(c->sim->sys, c->sign * 0.5 * c->sim->sys->dt);
+  osp_rigid_kick(c->sim->sys, &c->sim->exec, c->sign * 0.5 * c->sim->sys->dt);
 }
 
 static void k_drift(void *p)
 {
   step_ctx *c = p;
   c->sign = -c->sign;
-  osp_rigid_drift(c->sim->sys, c->sign * c->sim->sys->dt);
+  osp_rigid_drift(c->sim->sys, &c->sim->exec, c->sign * c->sim->sys->dt);
 }
 
 static void k_kick_drift(void *p)
 {
   step_ctx *c = p;
   c->sign = -c->sign;
-  osp_rigid_kick_drift(c->sim->sys, c->sign * 0.5 * c->sim->sys->dt, c->sign * c->sim->sys->dt);
+  osp_rigid_kick_drift(c->sim->sys, &c->sim->exec, c->sign * 0.5 * c->sim->sys->dt,
+                       c->sign * c->sim->sys->dt);
 }
 
 static void k_reduce_kick(void *p)
@@ -143,7 +147,7 @@ static void k_update(void *p)
 static void k_walls(void *p)
 {
   step_ctx *c = p;
-  osp_contact_walls(c->sim->sys);
+  osp_contact_walls(c->sim->sys, &c->sim->exec);
 }
 
 static void k_reduce(void *p)
@@ -446,7 +450,8 @@ static void time_phi(steps_run *R)
 static int fresh_bed(steps_run *R)
 {
   osp_sim_destroy(&R->ctx.sim);
-  return bench_bed_create(&R->ctx.sim, R->t, R->c->particles, NULL, R->c->relax, &R->bi);
+  return bench_bed_create(&R->ctx.sim, R->t, R->c->particles, NULL, &R->c->exec, R->c->relax,
+                          &R->bi);
 }
 
 static void time_whole_step(steps_run *R)
@@ -493,7 +498,7 @@ int bench_steps_run(const bench_steps_config *c, const bench_template *t, const 
   if (c->threads > 0) bench_set_threads(c->threads);
   steps_run R = {.c = c, .t = t, .pk = pk, .tab = tab, .out = out, .thr = bench_threads()};
   osp_sim *sim = NULL;
-  OSP_TRY(bench_bed_create(&sim, t, c->particles, NULL, c->relax, &R.bi));
+  OSP_TRY(bench_bed_create(&sim, t, c->particles, NULL, &c->exec, c->relax, &R.bi));
   R.ctx = (step_ctx){sim, &t->shape, 1.0, c->phi_points, 1, OSP_OK};
   R.ns = sim->sys->nsph;
   R.nb = sim->sys->nbody;

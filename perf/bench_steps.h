@@ -43,6 +43,7 @@ typedef struct bench_steps_config {
   long steps;       //!< whole-step steps per sample (0: about 3e6 sphere-steps)
   long relax;       //!< steps at the real stiffness before timing (200: the candidate skin narrows after 160)
   long phi_points;  //!< Sobol points per phi sample (200000)
+  osp_exec exec;    //!< execution settings of the bed's simulation (osp_exec_defaults)
 } bench_steps_config;
 
 void bench_steps_defaults(bench_steps_config *c);

@@ -81,15 +81,16 @@ static void row(bench_table *tab, const char *name, double items, int thr, const
 }
 
 int bench_threads_run(const bench_template *t, int particles, long steps, int repeats, long relax,
-                      const bench_peak *pk, bench_table *tab, bench_threads_result *res, FILE *out)
+                      const osp_exec *ex, const bench_peak *pk, bench_table *tab,
+                      bench_threads_result *res, FILE *out)
 {
   memset(res, 0, sizeof *res);
   int saved = bench_threads();
   osp_sim *a = NULL, *b = NULL;
   bench_bed_info bi;
   bench_set_threads(2);
-  int st = bench_bed_create(&a, t, particles, NULL, relax, &bi);
-  if (!st) st = bench_bed_create(&b, t, particles, NULL, relax, &bi);
+  int st = bench_bed_create(&a, t, particles, NULL, ex, relax, &bi);
+  if (!st) st = bench_bed_create(&b, t, particles, NULL, ex, relax, &bi);
   if (st) {
     osp_sim_destroy(&a);
     bench_set_threads(saved);

@@ -30,9 +30,11 @@ typedef struct bench_threads_result {
   double efficiency; //!< median of 2T / 2x1T
 } bench_threads_result;
 
-/** Run the comparison on a `particles`-body bed, `steps` steps per measurement (0: about
- *  2e6 sphere-steps), `repeats` rounds; rows to tab, a summary to out. */
+/** Run the comparison on a `particles`-body bed (simulated with the execution settings ex;
+ *  NULL: osp_exec_defaults), `steps` steps per measurement (0: about 2e6 sphere-steps),
+ *  `repeats` rounds; rows to tab, a summary to out. */
 int bench_threads_run(const bench_template *t, int particles, long steps, int repeats, long relax,
-                      const bench_peak *pk, bench_table *tab, bench_threads_result *res, FILE *out);
+                      const osp_exec *ex, const bench_peak *pk, bench_table *tab,
+                      bench_threads_result *res, FILE *out);
 
 #endif

@@ -57,7 +57,7 @@ typedef struct bench_opts {
 typedef struct bench_suite {
   const char *name;
   int mask;            //!< S_* of a suite run here; 0 for one with its own command line
-  int (*main)(int argc, char **argv); //!< suites with their own command line
+  osp_command_fn main; //!< suites with their own command line
   const char *summary;
 } bench_suite;
 
@@ -116,11 +116,12 @@ static int suite_peak(const bench_opts *o, bench_peak *pk, bench_table *tab, int
   return st;
 }
 
-static int suite_steps(const bench_opts *o, const bench_template *t, const bench_peak *pk,
-                       bench_table *tab)
+static int suite_steps(const bench_opts *o, const osp_exec *ex, const bench_template *t,
+                       const bench_peak *pk, bench_table *tab)
 {
   bench_steps_config c;
   bench_steps_defaults(&c);
+  c.exec = *ex;
   c.particles = (int)o->particles;
   c.threads = (int)o->threads;
   c.repeats = (int)o->repeats;
@@ -135,16 +136,18 @@ static int suite_steps(const bench_opts *o, const bench_template *t, const bench
   return st;
 }
 
-static int suite_threads(const bench_opts *o, const bench_template *t, const bench_peak *pk,
-                         bench_table *tab)
+static int suite_threads(const bench_opts *o, const osp_exec *ex, const bench_template *t,
+                         const bench_peak *pk, bench_table *tab)
 {
   bench_threads_result r;
-  int st = bench_threads_run(t, (int)o->particles, o->steps, (int)o->repeats, o->relax, pk, tab, &r, stdout);
+  int st = bench_threads_run(t, (int)o->particles, o->steps, (int)o->repeats, o->relax, ex, pk, tab,
+                             &r, stdout);
   printf("\n");
   return st;
 }
 
-static int suite_scaling(const bench_opts *o, const bench_template *t, bench_table *tab)
+static int suite_scaling(const bench_opts *o, const osp_exec *ex, const bench_template *t,
+                         bench_table *tab)
 {
   const int all[] = {1000, 3000, 10000, 30000, 100000};
   int sizes[BENCH_SCALING_MAX], n = 0;
@@ -153,17 +156,19 @@ static int suite_scaling(const bench_opts *o, const bench_template *t, bench_tab
     if (all[k] <= top) sizes[n++] = all[k];
   if (n == 0 || (o->seen_particles && sizes[n - 1] != top)) sizes[n++] = (int)top;
   if (o->million) sizes[n++] = 333334; /* 1,000,002 trimer spheres */
-  int st = bench_scaling_run(t, sizes, n, (int)o->repeats, o->steps, o->relax, o->csv, tab, NULL, stdout);
+  int st = bench_scaling_run(t, sizes, n, (int)o->repeats, o->steps, o->relax, ex, o->csv, tab, NULL,
+                             stdout);
   printf("\n");
   return st;
 }
 
-static int suite_run(const bench_opts *o, const bench_template *t, bench_table *tab)
+static int suite_run(const bench_opts *o, const osp_exec *ex, const bench_template *t,
+                     bench_table *tab)
 {
   if (o->threads > 0) bench_set_threads((int)o->threads);
   osp_sim *sim = NULL;
   bench_bed_info bi;
-  OSP_TRY(bench_bed_create(&sim, t, (int)o->particles, NULL, o->relax, &bi));
+  OSP_TRY(bench_bed_create(&sim, t, (int)o->particles, NULL, ex, o->relax, &bi));
   const osp_system *s = sim->sys;
   char what[160];
   snprintf(what, sizeof what, "bench run: %d %s particles, %d spheres, %ld steps", s->nbody,
@@ -327,10 +332,11 @@ static int open_outputs(const bench_opts *o, const char *cmd, osp_afile *af)
 }
 
 /* The template pour the bed suites tile their beds from; its note on stdout. */
-static int template_pour(const bench_opts *o, bench_template *tmpl)
+static int template_pour(const bench_opts *o, const osp_exec *ex, bench_template *tmpl)
 {
   bench_template_config tc;
   bench_template_defaults(&tc);
+  tc.exec = *ex;
   tc.seed = (uint64_t)o->seed;
   tc.t_max = o->template_time;
   if (o->template_n != tc.particles) tc.box_d *= sqrt((double)o->template_n / tc.particles);
@@ -340,9 +346,12 @@ static int template_pour(const bench_opts *o, bench_template *tmpl)
   return st;
 }
 
-/* The suite (every one in turn for all), its rows into tab; an OSP_* status. */
-static int run_suites(const bench_suite *suite, const bench_opts *o, bench_table *tab)
+/* The suite (every one in turn for all), its rows into tab, every simulation with the execution
+ * settings cx->exec; an OSP_* status. */
+static int run_suites(const bench_suite *suite, const bench_opts *o, const cli_context *cx,
+                      bench_table *tab)
 {
+  const osp_exec *ex = &cx->exec;
   const int mask = suite->mask;
   bench_peak pk;
   bench_template tmpl;
@@ -353,36 +362,36 @@ static int run_suites(const bench_suite *suite, const bench_opts *o, bench_table
     if (!(mask & (S_PEAK | S_ALL))) po.quick = 1, po.repeats = 7; /* ceilings for the limits */
     st = suite_peak(&po, &pk, tab, mask & (S_PEAK | S_ALL));
   }
-  if (!st && mask & BED_SUITES) st = template_pour(o, &tmpl);
-  if (!st && mask & (S_STEPS | S_ALL)) st = suite_steps(o, &tmpl, &pk, tab);
-  if (!st && mask & (S_THREADS | S_ALL)) st = suite_threads(o, &tmpl, &pk, tab);
+  if (!st && mask & BED_SUITES) st = template_pour(o, ex, &tmpl);
+  if (!st && mask & (S_STEPS | S_ALL)) st = suite_steps(o, ex, &tmpl, &pk, tab);
+  if (!st && mask & (S_THREADS | S_ALL)) st = suite_threads(o, ex, &tmpl, &pk, tab);
   if (!st && mask & (S_SCALING | S_ALL)) {
     bench_opts so = *o;
     if (mask & S_ALL) so.million = 0;
     if (!o->seen_steps) so.steps = 40; /* about one candidate-scan period, at every size */
-    st = suite_scaling(&so, &tmpl, tab);
+    st = suite_scaling(&so, ex, &tmpl, tab);
   }
-  if (!st && mask & S_RUN) st = suite_run(o, &tmpl, tab);
+  if (!st && mask & S_RUN) st = suite_run(o, ex, &tmpl, tab);
   if (!st && mask & (S_STRUCTURE | S_ALL)) st = bench_structure_run(stdout) ? OSP_EFAILED : OSP_OK;
   if (!st && mask & (S_UNION | S_ALL)) st = bench_union_run(stdout) ? OSP_EFAILED : OSP_OK;
   if (!st && mask & S_ALL) {
     char a0[] = "cmaes", a1[] = "--quick";
     char *av[] = {a0, a1, NULL};
     printf("\n");
-    st = bench_cmaes_main(2, av) ? OSP_EFAILED : OSP_OK;
+    st = bench_cmaes_main(2, av, cx) ? OSP_EFAILED : OSP_OK;
     if (st) osp_error_set(st, __FILE__, __LINE__, "the cmaes suite failed");
   }
   bench_template_free(&tmpl);
   return st;
 }
 
-int cmd_bench(int argc, char **argv)
+int cmd_bench(int argc, char **argv, const cli_context *cx)
 {
   const bench_suite *suite;
   int ch = choose_suite(argc, argv, &suite);
   if (ch == 1) return 0;
   if (ch == 2) return 1;
-  if (ch == 3) return suite->main(argc - 1, argv + 1);
+  if (ch == 3) return suite->main(argc - 1, argv + 1, cx);
   const int first = argc >= 2 && argv[1][0] != '-' ? 2 : 1;
   char cmd[32];
   snprintf(cmd, sizeof cmd, "bench %s", suite->name);
@@ -390,12 +399,12 @@ int cmd_bench(int argc, char **argv)
   int bad = parse(argc, argv, first, suite, cmd, &o);
   if (bad < 0) return 0;
   if (bad > 0) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   if (o.threads > 0) bench_set_threads((int)o.threads);
   osp_afile af;
   if (open_outputs(&o, cmd, &af)) return 1;
   bench_table tab = {0};
-  int st = run_suites(suite, &o, &tab);
+  int st = run_suites(suite, &o, cx, &tab);
   if (o.json) {
     if (st) {
       osp_afile_abort(&af);

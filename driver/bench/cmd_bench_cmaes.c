@@ -29,8 +29,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-int bench_cmaes_main(int argc, char **argv);
-
 #define CMD "bench cmaes"
 #define FTARGET 1e-8
 /* where the reference figures of the table come from: who ran what, and how */
@@ -412,13 +410,13 @@ static int finish_json(osp_afile *af, const char *path, json_t *list, int st)
   return st;
 }
 
-int bench_cmaes_main(int argc, char **argv)
+int bench_cmaes_main(int argc, char **argv, const cli_context *cx)
 {
   cmaes_args a;
   int bad = parse(argc, argv, &a);
   if (bad < 0) return 0;
   if (bad > 0) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   osp_afile af = {0};
   if (a.json && osp_afile_open(&af, a.json) != OSP_OK) { /* fail before the long runs */
     cli_error(CMD, "%s", osp_error_message());

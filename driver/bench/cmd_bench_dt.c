@@ -57,7 +57,7 @@ static int finish(const char *cmd, int st, const char *csv, osp_afile *af)
   return 0;
 }
 
-int bench_collide_main(int argc, char **argv)
+int bench_collide_main(int argc, char **argv, const cli_context *cx)
 {
   const char *cmd = "bench collide";
   bench_collide_config c;
@@ -87,14 +87,15 @@ int bench_collide_main(int argc, char **argv)
   if (speeds) bad += parse_list(cmd, "speeds", speeds, 0, 100, c.v, BENCH_COLLIDE_MAX, &c.nv);
   if (bad) return 1;
   c.phases = (int)phases;
-  if (cli_check_only) return 0;
+  c.exec = cx->exec;
+  if (cx->check_only) return 0;
   osp_afile af;
   if (open_csv(cmd, csv, &af)) return 1;
   int st = bench_collide_run(&c, stdout, csv ? af.fp : NULL);
   return finish(cmd, st, csv, &af);
 }
 
-int bench_drift_main(int argc, char **argv)
+int bench_drift_main(int argc, char **argv, const cli_context *cx)
 {
   const char *cmd = "bench drift";
   bench_drift_config c;
@@ -122,14 +123,15 @@ int bench_drift_main(int argc, char **argv)
   c.particles = (int)particles;
   c.samples = (int)samples;
   c.real = !soft_only;
-  if (cli_check_only) return 0;
+  c.exec = cx->exec;
+  if (cx->check_only) return 0;
   osp_afile af;
   if (open_csv(cmd, csv, &af)) return 1;
   int st = bench_drift_run(&c, stdout, csv ? af.fp : NULL);
   return finish(cmd, st, csv, &af);
 }
 
-int bench_approach_main(int argc, char **argv)
+int bench_approach_main(int argc, char **argv, const cli_context *cx)
 {
   const char *cmd = "bench approach";
   bench_approach_config c;
@@ -164,7 +166,8 @@ int bench_approach_main(int argc, char **argv)
   c.every = (int)every;
   c.adaptive = adaptive;
   c.phi_points = phi_points;
-  if (cli_check_only) return 0;
+  c.exec = cx->exec;
+  if (cx->check_only) return 0;
   osp_afile af;
   if (open_csv(cmd, csv, &af)) return 1;
   int st = bench_approach_run(&c, stdout, csv ? af.fp : NULL);

@@ -7,8 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-int cli_check_only = 0;
-
 void cli_error(const char *cmd, const char *fmt, ...)
 {
   va_list ap;

@@ -7,6 +7,8 @@
 #ifndef OSPACK_CLI_H
 #define OSPACK_CLI_H
 
+#include "ospack/exec.h"
+
 #include <stdio.h>
 
 typedef enum cli_kind {
@@ -27,10 +29,14 @@ typedef struct cli_opt {
   int seen;            //!< set by cli_parse when the option was given
 } cli_opt;
 
-/** Check-only mode, for the command-line fuzz target (tests/fuzz/fuzz_cli.c): when non-zero,
- *  every command returns right after it has parsed and checked its arguments (0 when they are
- *  good), before it reads an input file, creates an output or starts any work.  0 in ospack. */
-extern int cli_check_only;
+/** What every command gets beside its command line (driver/main.c fills it once). */
+typedef struct cli_context {
+  osp_exec exec;  //!< execution settings of every simulation and pour the command makes
+                  //!< (osp_exec_defaults; par_min from the environment variable OSPACK_PAR_MIN)
+  int check_only; //!< 1: return right after the arguments are parsed and checked (0 when they
+                  //!< are good), before reading an input file, creating an output or starting any
+                  //!< work: the command-line fuzz target (tests/fuzz/fuzz_cli.c); 0 in ospack
+} cli_context;
 
 /** Parse argv[first..argc).  Non-option words go to pos[] (at most maxpos; more is an error).
  *  Returns 0 on success, -1 if --help was printed (caller exits 0), or the number of

@@ -402,13 +402,13 @@ static int parse(int argc, char **argv, export_args *a)
   return bad;
 }
 
-int cmd_export(int argc, char **argv)
+int cmd_export(int argc, char **argv, const cli_context *cx)
 {
   export_args a;
   int bad = parse(argc, argv, &a);
   if (bad < 0) return 0;
   if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   for (int m = 0; m < export_nmodes; m++)
     if (export_modes[m].chosen(&a)) return export_modes[m].run(&a);
   return 1; /* not reached: parse() accepts exactly one mode */

@@ -67,7 +67,7 @@ static json_t *fit_json(const osp_wallfit *f, const char *input)
       "covariance_phi_phiwall_l", cov);
 }
 
-int cmd_fit(int argc, char **argv)
+int cmd_fit(int argc, char **argv, const cli_context *cx)
 {
   const char *json = NULL, *out = NULL;
   cli_opt opts[] = {
@@ -104,7 +104,7 @@ int cmd_fit(int argc, char **argv)
     bad++;
   }
   if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 
   osp_wallfit_data d;
   if (osp_wallfit_read_csv(pos[0], &d)) {

@@ -353,13 +353,13 @@ static int check_args(gofr_args *a)
 
 /* ------------------------------------------------------------------ the command line */
 
-/* Parse the command line into *a and check it: 0, -1 after --help, else the number of
- * problems (each printed). */
-static int parse(int argc, char **argv, gofr_args *a)
+/* Parse the command line into *a (a pour with the execution settings ex) and check it: 0, -1
+ * after --help, else the number of problems (each printed). */
+static int parse(int argc, char **argv, const osp_exec *ex, gofr_args *a)
 {
   *a = (gofr_args){.frame = -1, .bins = 200, .grid = 64, .zlo = NAN, .zhi = NAN, .floor = NAN};
   shape_arg_defaults(&a->sa);
-  pour_arg_defaults(&a->pa);
+  pour_arg_defaults(&a->pa, ex);
   const cli_opt base[] = {
       {"dump", 'd', CLI_STRING, &a->dump, 1, 0, "FILE",
        "packing to analyse (LAMMPS dump text: id [mol] x y z radius)", 0},
@@ -644,13 +644,13 @@ static void report(const gofr_args *a, const gofr_run *r, int nthr)
 
 /* ------------------------------------------------------------------ the command */
 
-int cmd_gofr(int argc, char **argv)
+int cmd_gofr(int argc, char **argv, const cli_context *cx)
 {
   gofr_args a;
-  int bad = parse(argc, argv, &a);
+  int bad = parse(argc, argv, &cx->exec, &a);
   if (bad < 0) return 0;
   if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
 #ifdef _OPENMP
   if (a.threads > 0) omp_set_num_threads((int)a.threads);
   const int nthr = omp_get_max_threads();

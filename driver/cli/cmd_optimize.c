@@ -248,10 +248,12 @@ static void speak(int rank, silenced sv)
 }
 
 /* A new run in --out DIR, or the run in --resume DIR (with --generations, extended or
- * shortened); rank 0 says which.  0 or 1 (problem printed on rank 0). */
-static int start(const opt_args *a, int mpi, int rank, int nranks, osp_opt **o)
+ * shortened), its pours with the execution settings ex; rank 0 says which.  0 or 1 (problem
+ * printed on rank 0). */
+static int start(const opt_args *a, const osp_exec *ex, int mpi, int rank, int nranks, osp_opt **o)
 {
-  osp_opt_env env = {.threads = (int)a->threads, .progress = a->quiet || rank != 0 ? NULL : stderr, .mpi = mpi};
+  osp_opt_env env = {.threads = (int)a->threads, .exec = ex,
+                     .progress = a->quiet || rank != 0 ? NULL : stderr, .mpi = mpi};
   int nthr = 1;
 #ifdef _OPENMP
   nthr = a->threads > 0 ? (int)a->threads : omp_get_max_threads();
@@ -298,7 +300,7 @@ static int report(const osp_opt *o, int st, const char *dir)
   return 0;
 }
 
-static int run(int argc, char **argv, int mpi, int rank, int nranks)
+static int run(int argc, char **argv, const cli_context *cx, int mpi, int rank, int nranks)
 {
   opt_args a;
   silenced sv = silence(rank);
@@ -306,9 +308,9 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
   speak(rank, sv);
   if (bad < 0) return 0;
   if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   osp_opt *o = NULL;
-  if (start(&a, mpi, rank, nranks, &o)) return 1;
+  if (start(&a, &cx->exec, mpi, rank, nranks, &o)) return 1;
   int st = osp_opt_run(o);
   int ret = rank == 0 ? report(o, st, a.resume ? a.resume : a.out) : 0;
   osp_opt_free(&o);
@@ -318,7 +320,7 @@ static int run(int argc, char **argv, int mpi, int rank, int nranks)
   return ret;
 }
 
-int cmd_optimize(int argc, char **argv)
+int cmd_optimize(int argc, char **argv, const cli_context *cx)
 {
   int mpi = 0, rank = 0, nranks = 1;
 #ifdef OSP_USE_MPI
@@ -333,7 +335,7 @@ int cmd_optimize(int argc, char **argv)
     }
   }
 #endif
-  int rc = run(argc, argv, mpi, rank, nranks);
+  int rc = run(argc, argv, cx, mpi, rank, nranks);
 #ifdef OSP_USE_MPI
   if (mpi) MPI_Finalize();
 #endif

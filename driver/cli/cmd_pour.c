@@ -111,13 +111,13 @@ typedef struct pour_args {
   int quiet, timers;
 } pour_args;
 
-/* Parse the command line into *a and check it: 0, -1 after --help, else the number of
- * problems (each printed). */
-static int parse(int argc, char **argv, pour_args *a)
+/* Parse the command line into *a (the pours with the execution settings ex) and check it: 0,
+ * -1 after --help, else the number of problems (each printed). */
+static int parse(int argc, char **argv, const osp_exec *ex, pour_args *a)
 {
   *a = (pour_args){.replicas = 1};
   shape_arg_defaults(&a->sa);
-  pour_arg_defaults(&a->pa);
+  pour_arg_defaults(&a->pa, ex);
   cli_opt opts[SHAPE_ARG_NOPTS + POUR_ARG_NOPTS + 8];
   int nopts = 0;
   shape_arg_options(&a->sa, opts);
@@ -343,13 +343,13 @@ static int report(const pour_args *a, const pour_set *p)
   return rc;
 }
 
-int cmd_pour(int argc, char **argv)
+int cmd_pour(int argc, char **argv, const cli_context *cx)
 {
   pour_args a;
-  int bad = parse(argc, argv, &a);
+  int bad = parse(argc, argv, &cx->exec, &a);
   if (bad < 0) return 0;
   if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   pour_set p = {0};
   int rc = setup(&a, &p);
   if (!rc) {

@@ -314,13 +314,13 @@ static int write_outputs(const shape_args *a, const osp_shape *s, const shape_vr
   return 0;
 }
 
-int cmd_shape(int argc, char **argv)
+int cmd_shape(int argc, char **argv, const cli_context *cx)
 {
   shape_args a;
   int bad = parse(argc, argv, &a);
   if (bad < 0) return 0;
   if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   osp_shape *s = malloc(sizeof *s);
   if (!s) {
     cli_error(CMD, "out of memory");

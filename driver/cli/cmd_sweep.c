@@ -264,12 +264,13 @@ static int check_param(sweep_args *a, const char *const *pos, int npos, const cl
   return bad;
 }
 
-/* Parse and check the command line into *a: 0, -1 after --help, else the number of problems. */
-static int parse(int argc, char **argv, sweep_args *a)
+/* Parse and check the command line into *a (the pours with the execution settings ex): 0, -1
+ * after --help, else the number of problems. */
+static int parse(int argc, char **argv, const osp_exec *ex, sweep_args *a)
 {
   *a = (sweep_args){.from = NAN, .to = NAN, .replicas = 1};
   shape_arg_defaults(&a->sa);
-  pour_arg_defaults(&a->pa);
+  pour_arg_defaults(&a->pa, ex);
   cli_opt opts[SHAPE_ARG_NOPTS + POUR_ARG_NOPTS + 16];
   /* the shape flags less --shape and --n: PARAM chooses the shape and its sphere count */
   cli_opt shp[SHAPE_ARG_NOPTS];
@@ -520,13 +521,13 @@ static int report(const sweep_args *a, const point *pt, const char *csv, const c
   return (csv_bad || nfail) ? 1 : 0;
 }
 
-int cmd_sweep(int argc, char **argv)
+int cmd_sweep(int argc, char **argv, const cli_context *cx)
 {
   sweep_args a;
-  int bad = parse(argc, argv, &a);
+  int bad = parse(argc, argv, &cx->exec, &a);
   if (bad < 0) return 0;
   if (bad) return 1;
-  if (cli_check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
+  if (cx->check_only) return 0; /* the CLI fuzz target: arguments checked, nothing run */
   point *pt = make_points(&a);
   if (!pt) return 1;
   if (output_mkdir(CMD, a.out)) {

@@ -3,11 +3,12 @@
 
 #include <string.h>
 
-void pour_arg_defaults(pour_arg *pa)
+void pour_arg_defaults(pour_arg *pa, const osp_exec *ex)
 {
   memset(pa, 0, sizeof *pa);
   osp_params_defaults(&pa->par);
   osp_pour_defaults(&pa->cfg);
+  pa->cfg.exec = *ex;
   pa->particles = pa->cfg.particles;
   pa->seed = 1;
   pa->check = pa->cfg.check_every;

@@ -22,7 +22,9 @@ typedef struct pour_arg {
   long dt_adapt;       //!< --dt-adapt
 } pour_arg;
 
-void pour_arg_defaults(pour_arg *pa);
+/** The defaults, the pours with the execution settings ex (--reference-kernel then sets their
+ *  use_ref). */
+void pour_arg_defaults(pour_arg *pa, const osp_exec *ex);
 
 #define POUR_ARG_NOPTS 32
 

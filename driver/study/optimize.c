@@ -89,7 +89,8 @@ typedef struct opt_result {
 
 struct osp_opt {
   osp_opt_config c;   //!< configuration
-  osp_opt_env env;    //!< execution
+  osp_opt_env env;    //!< execution (env.exec is copied into exec)
+  osp_exec exec;      //!< the pours' execution settings, use_ref aside (env.exec or the defaults; not saved)
   int n;              //!< parameter count
   int root;           //!< 1 on the rank holding the CMA-ES state
   int rank, size;     //!< MPI rank and size (0, 1 without MPI)
@@ -433,6 +434,9 @@ static int opt_alloc(osp_opt **out, const osp_opt_config *c, const char *dir, co
   o->c.pour.progress = NULL;
   o->c.pour.progress_ctx = NULL;
   if (env) o->env = *env;
+  if (o->env.exec) o->exec = *o->env.exec;
+  else osp_exec_defaults(&o->exec);
+  o->env.exec = NULL; /* the caller's: copied */
   o->n = osp_opt_nparams(c->spheres);
   o->root = 1;
   o->size = 1;
@@ -1112,9 +1116,13 @@ static void eval_local(const osp_opt *o, int ntask, int ncand, const double *P, 
   nthr = o->env.threads > 0 ? o->env.threads : omp_get_max_threads();
 #endif
   if (nthr > nloc) nthr = nloc;
-  /* tasks [0, ncand) are candidates (the screening pour), the rest re-pours of the mean */
-  osp_opt_config cand = o->c;
-  cand.pour = osp_opt_screen_pour(&o->c);
+  /* the pours run with this process's execution settings and the study's use_ref; tasks
+   * [0, ncand) are candidates (the screening pour), the rest re-pours of the mean */
+  osp_opt_config full = o->c;
+  full.pour.exec = o->exec;
+  full.pour.exec.use_ref = o->c.pour.exec.use_ref;
+  osp_opt_config cand = full;
+  cand.pour = osp_opt_screen_pour(&full);
   int n = o->n;
 #pragma omp parallel for num_threads(nthr) schedule(dynamic, 1)
   for (int j = 0; j < nloc; j++) {
@@ -1125,7 +1133,7 @@ static void eval_local(const osp_opt *o, int ntask, int ncand, const double *P, 
     opt_result *r = &out[j];
     osp_error_clear();
     double phi = NAN, t0 = osp_wtime();
-    int st = f(ctx, t < ncand ? &cand : &o->c, P + (size_t)t * n, seeds[t], &phi);
+    int st = f(ctx, t < ncand ? &cand : &full, P + (size_t)t * n, seeds[t], &phi);
     if (!st && !isfinite(phi)) st = OSP_ERROR(OSP_EFAILED, "the objective returned phi = %g", phi);
     r->seconds = osp_wtime() - t0;
     r->status = st;

@@ -100,9 +100,12 @@ int osp_opt_check(const osp_opt_config *c);
 typedef int (*osp_opt_objective)(void *ctx, const osp_opt_config *c, const double *p, uint64_t seed,
                                  double *phi);
 
-/** How a run is executed (never changes its results). */
+/** How a run is executed (never changes its results; not saved in the checkpoint). */
 typedef struct osp_opt_env {
   int threads;                 //!< OpenMP threads over pours (0: the OpenMP default)
+  const osp_exec *exec;        //!< execution settings of every pour (copied at creation or resume;
+                               //!< NULL: osp_exec_defaults), but for use_ref, a setting of the
+                               //!< study (c->pour.exec.use_ref, in the checkpoint)
   FILE *progress;              //!< one line per generation (NULL: silent)
   osp_opt_objective objective; //!< NULL: the pour objective (osp_opt_pour_objective)
   void *objective_ctx;         //!< passed to objective

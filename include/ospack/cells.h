@@ -57,10 +57,11 @@ void osp_neigh_destroy(osp_neigh **nl);
 /** Bin the spheres and build the list in one pass: the spheres' data are copied in cell order,
  *  so that the candidates of each row of the 27-cell stencil are one contiguous range; every
  *  thread scans a contiguous range of spheres into its own buffer (branch-free compaction),
- *  then the buffers are concatenated and the pair index filled.  The list
+ *  then the buffers are concatenated and the pair index filled.  The OpenMP team builds it
+ *  when n > par_min (osp_exec.par_min of the simulation), one thread otherwise.  The list
  *  does not depend on the number of threads. */
 int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *y,
-                    const double *z, const double *r, const int *body, int n);
+                    const double *z, const double *r, const int *body, int n, int par_min);
 
 /** Bytes held by the list and its build scratch. */
 size_t osp_neigh_bytes(const osp_neigh *nl);

@@ -63,16 +63,18 @@ static inline double osp_pairplan_speed(const osp_pairplan *plan, int nt, int t)
   return plan->speed && plan->speed_nt == nt && plan->speed[t] > 0.0 ? plan->speed[t] : 1.0;
 }
 
-/** Threads the pair loop plans for a system of n spheres: the OpenMP team size above
- *  OSP_PAR_MIN spheres, else 1. */
-int osp_contact_team_size(int n);
+/** Threads the pair loop plans for a system of n spheres: the OpenMP team size above par_min
+ *  spheres (osp_exec.par_min), else 1. */
+int osp_contact_team_size(int n, int par_min);
 
 /** Candidates of the fast pair loop: the pairs of the list nl with |xi - xj| < ri + rj + skin2
  *  (0 <= skin2 <= the list's skin), split by thread, into plan (re-planned first when the list
- *  was rebuilt, the team size changed or the speeds moved).  Valid until a sphere moves
- *  skin2/2, the radii or masses change or the list is rebuilt; the caller keeps count (sim.c).
- *  OSP_ENOMEM or OSP_EINVAL on failure. */
-int osp_contact_candidates(osp_system *sys, const osp_neigh *nl, osp_pairplan *plan, double skin2);
+ *  was rebuilt, the team size changed or the speeds moved; the team:
+ *  osp_contact_team_size(sys->nsph, ex->par_min)).  Valid until a sphere moves skin2/2, the
+ *  radii or masses change or the list is rebuilt; the caller keeps count (sim.c).  OSP_ENOMEM
+ *  or OSP_EINVAL on failure. */
+int osp_contact_candidates(osp_system *sys, const osp_neigh *nl, osp_pairplan *plan, double skin2,
+                           const osp_exec *ex);
 
 /** Fast pair forces over the plan's candidates (vectorised, threaded, the same result on any
  *  number of threads; ex->contact_packed chooses the packed rows or the gathers on AVX-512).
@@ -101,8 +103,8 @@ int osp_contact_forces(osp_system *sys, const osp_neigh *nl, osp_pairplan *plan,
 /** Reference pair forces (same physics, scalar, with branches). */
 void osp_contact_forces_ref(osp_system *sys, const osp_neigh *nl);
 
-/** Add floor (z = 0) or cylindrical-wall forces. */
-void osp_contact_walls(osp_system *sys);
+/** Add floor (z = 0) or cylindrical-wall forces (on the OpenMP team above ex->par_min spheres). */
+void osp_contact_walls(osp_system *sys, const osp_exec *ex);
 /** The same on spheres [i0, i1) only. */
 void osp_contact_walls_range(osp_system *sys, int i0, int i1);
 

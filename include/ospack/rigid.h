@@ -11,23 +11,23 @@
 #include "ospack/system.h"
 
 /** Half kick: V += h F / m and, in the body frame, Lb += h A^T T. */
-void osp_rigid_kick(osp_system *sys, double h);
+void osp_rigid_kick(osp_system *sys, const osp_exec *ex, double h);
 
 /** Drift by dt: X += dt V (wrapped into a periodic box) and the free rotation by dt. */
-void osp_rigid_drift(osp_system *sys, double dt);
+void osp_rigid_drift(osp_system *sys, const osp_exec *ex, double dt);
 
 /** Sum sphere forces into body forces and torques and add gravity. */
 void osp_rigid_reduce(osp_system *sys, const osp_exec *ex);
 
 /** Fused first half of a step: kick by h, then drift by dt (one pass over the bodies). */
-void osp_rigid_kick_drift(osp_system *sys, double h, double dt);
+void osp_rigid_kick_drift(osp_system *sys, const osp_exec *ex, double h, double dt);
 
 /** Fused second half: body force and torque from the spheres, then kick by h. */
 void osp_rigid_reduce_kick(osp_system *sys, const osp_exec *ex, double h);
 
 /** The fused halves and the sphere update on bodies [b0, b1) only, for a team that shares
  *  the bodies out itself (sim.c); the functions above run these over all bodies, on the
- *  OpenMP team when the system is threaded.  rows, when not NULL, gets each sphere's packed
+ *  OpenMP team when the system is threaded (more than ex->par_min spheres).  rows, when not NULL, gets each sphere's packed
  *  row for the AVX-512 pair loop (x y z r vx vy vz invm).  The sphere update returns the
  *  largest squared displacement of its spheres from x0 y0 z0 (minimum image; NaN if any).
  *  The sphere velocities are the bodies' predicted h ahead with their last force and torque

@@ -1,8 +1,6 @@
 /** \file timer.c  Monotonic wall clock (see timer.h). */
 #include "ospack/timer.h"
 
-#include "ospack/real.h"
-
 #include <time.h>
 
 double osp_wtime(void)
@@ -11,5 +9,3 @@ double osp_wtime(void)
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
-
-int osp_par_min = 16384;

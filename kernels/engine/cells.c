@@ -12,7 +12,6 @@
  * the build (the caller checks).  Correctness of the 27-cell stencil needs ncx, ncy >= 2
  * (box at least twice the cutoff); with 2 cells the +1 and -1 neighbours coincide and are
  * visited once. */
-#include "ospack/real.h"
 #include "ospack/cells.h"
 
 #include "ospack/alloc.h"
@@ -241,13 +240,14 @@ static int neigh_reserve(osp_neigh *nl, int n, int nthreads)
 }
 
 int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *y,
-                    const double *z, const double *r, const int *body, int n)
+                    const double *z, const double *r, const int *body, int n, int par_min)
 {
   OSP_TRY(osp_cells_bin(c, x, y, z, n));
 #ifdef _OPENMP
-  const int maxt = n > OSP_PAR_MIN ? omp_get_max_threads() : 1;
+  const int maxt = n > par_min ? omp_get_max_threads() : 1;
 #else
   const int maxt = 1;
+  (void)par_min;
 #endif
   OSP_TRY(neigh_reserve(nl, n, maxt));
   int *restrict start = nl->start;
@@ -260,7 +260,7 @@ int osp_neigh_build(osp_neigh *nl, osp_cells *c, const double *x, const double *
   const double ilx = g->periodic ? 1.0 / g->lx : 0.0, ily = g->periodic ? 1.0 / g->ly : 0.0;
   int fail = 0; /* 1: a buffer could not grow; 2: the list would overflow int; 3: no memory for it */
   size_t total = 0;
-#pragma omp parallel if (n > OSP_PAR_MIN)
+#pragma omp parallel if (n > par_min)
   {
 #ifdef _OPENMP
     const int t = omp_get_thread_num(), nt = omp_get_num_threads();

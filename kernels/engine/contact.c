@@ -45,7 +45,6 @@
  * kept with the candidates and the packed rows in an osp_pairplan (contact.h), which the
  * simulation owns beside its neighbour list.
  */
-#include "ospack/real.h"
 #include "ospack/contact.h"
 
 #include "ospack/alloc.h"
@@ -96,12 +95,13 @@ static pair_ctx make_ctx(osp_system *s, const osp_pairplan *plan)
 }
 
 /* Threads for a system of n spheres. */
-int osp_contact_team_size(int n)
+int osp_contact_team_size(int n, int par_min)
 {
 #ifdef _OPENMP
-  if (n > OSP_PAR_MIN) return omp_get_max_threads();
+  if (n > par_min) return omp_get_max_threads();
 #endif
   (void)n;
+  (void)par_min;
   return 1;
 }
 
@@ -480,7 +480,8 @@ static void scan_thread(const pair_ctx *c, const osp_neigh *nl, osp_pairplan *pl
   plan->cn[t] = m;
 }
 
-int osp_contact_candidates(osp_system *s, const osp_neigh *nl, osp_pairplan *plan, double skin2)
+int osp_contact_candidates(osp_system *s, const osp_neigh *nl, osp_pairplan *plan, double skin2,
+                           const osp_exec *ex)
 {
   if (!(skin2 >= 0.0) || skin2 > nl->skin)
     return OSP_ERROR(OSP_EINVAL, "candidate skin %g m outside [0, the list's skin %g m]", skin2,
@@ -488,7 +489,7 @@ int osp_contact_candidates(osp_system *s, const osp_neigh *nl, osp_pairplan *pla
   if (nl->n != s->nsph)
     return OSP_ERROR(OSP_EINVAL, "the neighbour list holds %d spheres, the system %d: rebuild it first",
                      nl->n, s->nsph);
-  const int nt = osp_contact_team_size(s->nsph);
+  const int nt = osp_contact_team_size(s->nsph, ex->par_min);
   if (plan_threads(plan, nl, nt, s))
     return OSP_ERROR(OSP_ENOMEM, "out of memory for the pair loop's thread plan (%d threads)", nt);
 #ifdef __AVX512F__
@@ -663,6 +664,6 @@ int osp_contact_forces_cached(osp_system *s, const osp_neigh *nl, const osp_pair
 
 int osp_contact_forces(osp_system *s, const osp_neigh *nl, osp_pairplan *plan, const osp_exec *ex)
 {
-  OSP_TRY(osp_contact_candidates(s, nl, plan, 0.0));
+  OSP_TRY(osp_contact_candidates(s, nl, plan, 0.0, ex));
   return osp_contact_forces_cached(s, nl, plan, ex);
 }

@@ -5,7 +5,6 @@
  * is tested against this one.  Also the wall
  * forces (floor at z = 0: a sphere of infinite radius and mass; cylinder of radius R about
  * the vertical axis through (R, R)) and the overlap diagnostics. */
-#include "ospack/real.h"
 #include "ospack/contact.h"
 
 #include "team.h"
@@ -84,9 +83,9 @@ void osp_contact_walls_range(osp_system *s, int i0, int i1)
   }
 }
 
-void osp_contact_walls(osp_system *s)
+void osp_contact_walls(osp_system *s, const osp_exec *ex)
 {
-  OVER_RANGES(s, s->nsph, osp_contact_walls_range(s, lo, hi));
+  OVER_RANGES(s, ex->par_min, s->nsph, osp_contact_walls_range(s, lo, hi));
 }
 
 double osp_contact_max_overlap(const osp_system *s, const osp_neigh *nl, int *where)

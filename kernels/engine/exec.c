@@ -8,4 +8,5 @@ void osp_exec_defaults(osp_exec *ex)
   ex->repart_every = 100;
   ex->repart_tol = 0.05;
   ex->use_ref = 0;
+  ex->par_min = 16384;
 }

@@ -17,7 +17,6 @@
  *     x_i = X + A o_i,   v_i = V + w x (A o_i),   w = A (Lb / I)
  * and the body force and torque are F = sum f_i - m g e_z, T = sum (x_i - X) x f_i (a
  * frictionless force acts through the sphere centre, so its lever arm is the centre). */
-#include "ospack/real.h"
 #include "ospack/rigid.h"
 
 #include "simd8.h"
@@ -182,14 +181,14 @@ static void drift_range(osp_system *s, double dt, int b0, int b1)
   rotate_range(s, dt, b0, b1);
 }
 
-void osp_rigid_kick(osp_system *s, double h)
+void osp_rigid_kick(osp_system *s, const osp_exec *ex, double h)
 {
-  OVER_RANGES(s, s->nbody, kick_range(s, h, lo, hi));
+  OVER_RANGES(s, ex->par_min, s->nbody, kick_range(s, h, lo, hi));
 }
 
-void osp_rigid_drift(osp_system *s, double dt)
+void osp_rigid_drift(osp_system *s, const osp_exec *ex, double dt)
 {
-  OVER_RANGES(s, s->nbody, drift_range(s, dt, lo, hi));
+  OVER_RANGES(s, ex->par_min, s->nbody, drift_range(s, dt, lo, hi));
 }
 
 void osp_rigid_kick_drift_range(osp_system *s, double h, double dt, int b0, int b1)
@@ -198,9 +197,9 @@ void osp_rigid_kick_drift_range(osp_system *s, double h, double dt, int b0, int 
   drift_range(s, dt, b0, b1);
 }
 
-void osp_rigid_kick_drift(osp_system *s, double h, double dt)
+void osp_rigid_kick_drift(osp_system *s, const osp_exec *ex, double h, double dt)
 {
-  OVER_RANGES(s, s->nbody, osp_rigid_kick_drift_range(s, h, dt, lo, hi));
+  OVER_RANGES(s, ex->par_min, s->nbody, osp_rigid_kick_drift_range(s, h, dt, lo, hi));
 }
 
 /* spheres ahead whose lines the AVX-512 sphere update prefetches (clamped to its range) */
@@ -446,7 +445,7 @@ double osp_rigid_kick_drift_update_range(osp_system *s, const osp_exec *ex, doub
 
 void osp_system_update_spheres(osp_system *s, const osp_exec *ex)
 {
-  OVER_RANGES(s, s->nbody, osp_system_update_spheres_range(s, ex, lo, hi, NULL, 0.0));
+  OVER_RANGES(s, ex->par_min, s->nbody, osp_system_update_spheres_range(s, ex, lo, hi, NULL, 0.0));
 }
 
 /* Body force and torque (+ gravity) of bodies [b0, b1), on restrict locals (through s-> every
@@ -583,7 +582,7 @@ static void reduce_range(osp_system *s, const osp_exec *ex, double h, int b0, in
 
 void osp_rigid_reduce(osp_system *s, const osp_exec *ex)
 {
-  OVER_RANGES(s, s->nbody, reduce_range(s, ex, 0.0, lo, hi, 0));
+  OVER_RANGES(s, ex->par_min, s->nbody, reduce_range(s, ex, 0.0, lo, hi, 0));
 }
 
 void osp_rigid_reduce_kick_range(osp_system *s, const osp_exec *ex, double h, int b0, int b1)
@@ -593,7 +592,7 @@ void osp_rigid_reduce_kick_range(osp_system *s, const osp_exec *ex, double h, in
 
 void osp_rigid_reduce_kick(osp_system *s, const osp_exec *ex, double h)
 {
-  OVER_RANGES(s, s->nbody, osp_rigid_reduce_kick_range(s, ex, h, lo, hi));
+  OVER_RANGES(s, ex->par_min, s->nbody, osp_rigid_reduce_kick_range(s, ex, h, lo, hi));
 }
 
 void osp_rigid_angmom_space(const osp_system *s, int b, double L[3])

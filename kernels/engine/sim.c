@@ -1,5 +1,4 @@
 /** \file sim.c  The step loop (see sim.h) with its timers. */
-#include "ospack/real.h"
 #include "ospack/sim.h"
 
 #include "ospack/contact.h"
@@ -59,8 +58,9 @@ static int rebuild(osp_sim *sim)
     TIMER_STOP(sim, OSP_T_SORT);
   }
   TIMER_START(sim, OSP_T_NEIGH);
-  OSP_TRY(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, s->nsph));
-  OSP_TRY(osp_contact_candidates(s, sim->nl, sim->plan, sim->skin2));
+  OSP_TRY(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, s->nsph,
+                          sim->exec.par_min));
+  OSP_TRY(osp_contact_candidates(s, sim->nl, sim->plan, sim->skin2, &sim->exec));
   mark_positions(s);
   sim->moved = 0.0;
   sim->scan_step = s->step;
@@ -86,7 +86,7 @@ static double next_skin2(const osp_sim *sim, double d, long steps)
 static int rescan(osp_sim *sim, double moved)
 {
   TIMER_START(sim, OSP_T_SCAN);
-  OSP_TRY(osp_contact_candidates(sim->sys, sim->nl, sim->plan, sim->skin2));
+  OSP_TRY(osp_contact_candidates(sim->sys, sim->nl, sim->plan, sim->skin2, &sim->exec));
   mark_positions(sim->sys);
   sim->moved = moved;
   sim->scan_step = sim->sys->step;
@@ -106,7 +106,7 @@ static int sphere_forces(osp_sim *sim)
   else OSP_TRY(osp_contact_forces_cached(s, sim->nl, sim->plan, &sim->exec));
   TIMER_STOP(sim, OSP_T_FORCE);
   TIMER_START(sim, OSP_T_WALL);
-  osp_contact_walls(s);
+  osp_contact_walls(s, &sim->exec);
   TIMER_STOP(sim, OSP_T_WALL);
   return OSP_OK;
 }
@@ -128,9 +128,10 @@ int osp_sim_create(osp_sim **out, osp_system *sys, const osp_exec *ex)
   osp_exec exec;
   if (ex) exec = *ex;
   else osp_exec_defaults(&exec);
-  if (!(exec.repart_every > 0) || !(exec.repart_tol >= 0.0))
+  if (!(exec.repart_every > 0) || !(exec.repart_tol >= 0.0) || exec.par_min < 0)
     return OSP_ERROR(OSP_EINVAL, "execution settings out of range: repart_every %ld (must be > 0), "
-                                 "repart_tol %g (must be >= 0)", exec.repart_every, exec.repart_tol);
+                                 "repart_tol %g (must be >= 0), par_min %d (must be >= 0)",
+                     exec.repart_every, exec.repart_tol, exec.par_min);
   osp_sim *sim = calloc(1, sizeof *sim);
   if (!sim) return OSP_ERROR(OSP_ENOMEM, "out of memory for the simulation");
   sim->sys = sys;
@@ -484,7 +485,7 @@ int osp_sim_run(osp_sim *sim, long n)
   long done = 0;
   /* a plan made for another thread count (the caller changed it since the last scan):
    * rebuild, so that the run uses the threads it was given */
-  if (!sim->exec.use_ref && sim->plan->nt != osp_contact_team_size(s->nsph)) {
+  if (!sim->exec.use_ref && sim->plan->nt != osp_contact_team_size(s->nsph, sim->exec.par_min)) {
     int st = rebuild(sim);
     if (!st) st = sphere_forces(sim);
     if (st) return st;

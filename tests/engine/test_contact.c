@@ -9,7 +9,6 @@
 #include "ospack/error.h"
 #include "ospack/insert.h"
 #include "ospack/morton.h"
-#include "ospack/real.h"
 #include "ospack/rng.h"
 #include "ospack/shape.h"
 #include "ospack/sim.h"
@@ -22,8 +21,10 @@
 #endif
 
 /* A dense random packing of trimers with random velocities: insert dilute, then squeeze the
- * column in z by 3 so that many spheres overlap. */
-static osp_sim *dense_system(const char *shape, int n, double lx, double ly, double cyl_R, uint64_t seed)
+ * column in z by 3 so that many spheres overlap; simulated with the execution settings ex
+ * (NULL: the defaults). */
+static osp_sim *dense_system(const char *shape, int n, double lx, double ly, double cyl_R, uint64_t seed,
+                             const osp_exec *ex)
 {
   osp_shape sh;
   osp_preset_args a;
@@ -50,14 +51,25 @@ static osp_sim *dense_system(const char *shape, int n, double lx, double ly, dou
   }
   s->dt = 1e-7;
   osp_sim *sim;
-  if (osp_sim_create(&sim, s, NULL)) fail_msg("%s", osp_error_message());
+  if (osp_sim_create(&sim, s, ex)) fail_msg("%s", osp_error_message());
   return sim;
 }
 
 static osp_sim *dense_trimers(int n, uint64_t seed)
 {
-  return dense_system("trimer", n, 0.02, 0.018, 0.0, seed);
+  return dense_system("trimer", n, 0.02, 0.018, 0.0, seed, NULL);
 }
+
+#ifdef _OPENMP
+/* The same with every loop threaded (par_min 0), however small the system. */
+static osp_sim *dense_trimers_threaded(int n, uint64_t seed)
+{
+  osp_exec ex;
+  osp_exec_defaults(&ex);
+  ex.par_min = 0;
+  return dense_system("trimer", n, 0.02, 0.018, 0.0, seed, &ex);
+}
+#endif
 
 static double max_rel_diff(const double *a, const double *b, int n, double scale)
 {
@@ -88,10 +100,9 @@ static void test_fast_vs_reference(void **state)
   memcpy(f[1], s->fy, n * sizeof(double));
   memcpy(f[2], s->fz, n * sizeof(double));
   double sc = force_scale(s);
-  int saved = osp_par_min;
-  osp_par_min = 0; /* the threaded path of the fast kernel, however small the test */
-  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
-  osp_par_min = saved;
+  osp_exec ex = sim->exec;
+  ex.par_min = 0; /* the threaded path of the fast kernel, however small the test */
+  assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &ex), OSP_OK);
   double d = fmax(max_rel_diff(f[0], s->fx, n, sc),
                   fmax(max_rel_diff(f[1], s->fy, n, sc), max_rel_diff(f[2], s->fz, n, sc)));
   if (d > 1e-12) fail_msg("fast kernel differs from the reference by %.3g (relative)", d);
@@ -132,7 +143,7 @@ static void test_candidates_exact(void **state)
   memcpy(f0 + 2 * n, s->fz, n * sizeof(double));
   const double skins[] = {0.0, 0.1 * nl->skin, 0.5 * nl->skin, nl->skin};
   const int teams[] = {1, 2, 3, 5};
-  int saved = osp_par_min;
+  const int saved = ex.par_min;
 #ifdef _OPENMP
   const int threads0 = omp_get_max_threads();
 #else
@@ -147,11 +158,11 @@ static void test_candidates_exact(void **state)
         ex.contact_packed = packed;
 #ifdef _OPENMP
         omp_set_num_threads(teams[b]);
-        osp_par_min = 0;
+        ex.par_min = 0;
 #else
         if (teams[b] > 1) continue;
 #endif
-        assert_int_equal(osp_contact_candidates(s, nl, plan, skins[a]), OSP_OK);
+        assert_int_equal(osp_contact_candidates(s, nl, plan, skins[a], &ex), OSP_OK);
         long cand = 0;
         for (int t = 0; t < plan->nt; t++) cand += plan->cn[t] - plan->cx[t];
         if (skins[a] == nl->skin) assert_int_equal(cand, (long)nl->npairs); /* every listed pair */
@@ -170,7 +181,7 @@ static void test_candidates_exact(void **state)
           for (int t = 0; t < plan->nt; t++) plan->speed[t] = t == 0 ? 3.0 : 1.0;
           plan->speed_nt = plan->nt;
           plan->dirty = 1;
-          assert_int_equal(osp_contact_candidates(s, nl, plan, skins[a]), OSP_OK);
+          assert_int_equal(osp_contact_candidates(s, nl, plan, skins[a], &ex), OSP_OK);
           const int n0 = plan->split[1], n1 = plan->split[2] - plan->split[1];
           if (!(n0 > 2 * n1 && n0 < 4 * n1))
             fail_msg("%d threads, speeds 3:1:..: %d and %d spheres on the first two", teams[b], n0, n1);
@@ -211,17 +222,18 @@ static void test_candidates_exact(void **state)
           for (int t = 0; t < plan->nt; t++) plan->speed[t] = 1.0;
           plan->dirty = 1;
         }
-        osp_par_min = saved;
+        ex.par_min = saved;
       }
 #ifdef _OPENMP
   omp_set_num_threads(threads0);
 #endif
   /* a rebuilt list: the old candidates are refused, not used */
-  assert_int_equal(osp_neigh_build(nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
+  assert_int_equal(osp_neigh_build(nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n, ex.par_min),
+                   OSP_OK);
   assert_int_equal(osp_contact_forces_cached(s, nl, plan, &ex), OSP_EINVAL);
   assert_int_equal(osp_contact_repartition(s, nl, plan), OSP_EINVAL);
-  assert_int_equal(osp_contact_candidates(s, nl, plan, -1.0), OSP_EINVAL);
-  assert_int_equal(osp_contact_candidates(s, nl, plan, 2.0 * nl->skin), OSP_EINVAL);
+  assert_int_equal(osp_contact_candidates(s, nl, plan, -1.0, &ex), OSP_EINVAL);
+  assert_int_equal(osp_contact_candidates(s, nl, plan, 2.0 * nl->skin, &ex), OSP_EINVAL);
   free(f0);
   free(f1);
   osp_sim_destroy(&sim);
@@ -290,13 +302,12 @@ static void test_thread_count_change(void **state)
 {
   (void)state;
 #ifdef _OPENMP
-  const int threads0 = omp_get_max_threads(), saved = osp_par_min;
-  osp_par_min = 0;
+  const int threads0 = omp_get_max_threads();
   omp_set_num_threads(2);
-  osp_sim *a = dense_trimers(150, 31), *b = dense_trimers(150, 31);
+  osp_sim *a = dense_trimers_threaded(150, 31), *b = dense_trimers_threaded(150, 31);
   assert_int_equal(a->plan->nt, 2);
   omp_set_num_threads(1);
-  osp_sim *c = dense_trimers(150, 31);
+  osp_sim *c = dense_trimers_threaded(150, 31);
   assert_int_equal(osp_sim_run(a, 20), OSP_OK); /* planned for 2, run on 1 */
   assert_int_equal(a->plan->nt, 1);
   assert_int_equal(osp_sim_run(c, 20), OSP_OK); /* 1 throughout */
@@ -319,7 +330,6 @@ static void test_thread_count_change(void **state)
   osp_sim_destroy(&b);
   osp_sim_destroy(&c);
   omp_set_num_threads(threads0);
-  osp_par_min = saved;
 #else
   osp_skip("built without OpenMP: no thread count to change");
 #endif
@@ -338,6 +348,9 @@ static void test_exec_out_of_range(void **state)
   assert_null(sim);
   osp_exec_defaults(&ex);
   ex.repart_tol = NAN;
+  assert_int_equal(osp_sim_create(&sim, s, &ex), OSP_EINVAL);
+  osp_exec_defaults(&ex);
+  ex.par_min = -1;
   assert_int_equal(osp_sim_create(&sim, s, &ex), OSP_EINVAL);
   osp_exec_defaults(&ex);
   ex.contact_packed = 0;
@@ -380,14 +393,16 @@ static void test_memory_order(void **state)
     perm[j] = t;
   }
   assert_int_equal(osp_system_permute(s, perm), OSP_OK);
-  assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
+  assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n,
+                                   sim->exec.par_min), OSP_OK);
   assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
   forces_by_id(s, f1);
   double d = max_rel_diff(f0, f1, 3 * n, sc);
   if (d > 1e-12) fail_msg("forces changed by %.3g after a permutation", d);
   /* a Morton re-sort */
   assert_int_equal(osp_morton_sort(s, sim->cells), OSP_OK);
-  assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n), OSP_OK);
+  assert_int_equal(osp_neigh_build(sim->nl, sim->cells, s->x, s->y, s->z, s->r, s->body, n,
+                                   sim->exec.par_min), OSP_OK);
   assert_int_equal(osp_contact_forces(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
   forces_by_id(s, f1);
   d = max_rel_diff(f0, f1, 3 * n, sc);
@@ -446,7 +461,8 @@ static void test_neighbour_list_brute_force(void **state)
       {"sphere", 300, 0.0400, 0.0095, 0}, {"trimer", 150, 0.02, 0.02, 0.01},
   };
   for (unsigned c = 0; c < sizeof cases / sizeof cases[0]; c++) {
-    osp_sim *sim = dense_system(cases[c].shape, cases[c].n, cases[c].lx, cases[c].ly, cases[c].R, 17 + c);
+    osp_sim *sim =
+        dense_system(cases[c].shape, cases[c].n, cases[c].lx, cases[c].ly, cases[c].R, 17 + c, NULL);
     check_list_brute_force(sim);
     osp_sim_destroy(&sim);
   }
@@ -478,7 +494,7 @@ static void check_sim_forces(osp_sim *sim, int use_ref)
   memcpy(f + 2 * n, s->fz, n * sizeof(double));
   if (use_ref) osp_contact_forces_ref(s, sim->nl);
   else assert_int_equal(osp_contact_forces_cached(s, sim->nl, sim->plan, &sim->exec), OSP_OK);
-  osp_contact_walls(s);
+  osp_contact_walls(s, &sim->exec);
   assert_memory_equal(f, s->fx, n * sizeof(double));
   assert_memory_equal(f + n, s->fy, n * sizeof(double));
   assert_memory_equal(f + 2 * n, s->fz, n * sizeof(double));

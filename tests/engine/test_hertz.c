@@ -193,7 +193,7 @@ static void test_floor_every_sphere(void **state)
   osp_exec_defaults(&ex);
   osp_system_update_spheres(s, &ex);
   for (int i = 0; i < s->nsph; i++) s->fx[i] = s->fy[i] = s->fz[i] = 0.0;
-  osp_contact_walls(s);
+  osp_contact_walls(s, &ex);
   int touching = 0;
   for (int i = 0; i < s->nsph; i++) {
     const double delta = s->r[i] - s->z[i];

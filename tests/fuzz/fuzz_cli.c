@@ -3,16 +3,16 @@
  * The input is a command line: words separated by NUL or newline bytes, the first naming the
  * command ("pour", "bench", ...; `ospack` itself is implied), the rest its arguments, as a
  * shell would hand them to main().  The words go to the command's real entry point (the same
- * table as driver/main.c), with cli_check_only set: each command parses and checks all of its
- * arguments (cli_parse, ranges, combinations, paths) and returns before it reads an input
- * file, creates an output, or pours anything.
+ * table as driver/main.c), with check_only set in the context it gets (cli.h; the execution
+ * settings are the defaults): each command parses and checks all of its arguments (cli_parse,
+ * ranges, combinations, paths) and returns before it reads an input file, creates an output,
+ * or pours anything.
  *
  * In this mode the commands only stat() and access() the paths they are given: nothing is
  * created or written (tests/fuzz/run also runs the fuzzer in a temporary directory, so a
  * relative path names nothing of the project).  The exit status must be 0 or 1, and nothing
  * may crash or leak.
- * Global state: cli_check_only (set once) and the thread-local error message (cleared after
- * each input). */
+ * State kept between inputs: the thread-local error message (cleared after each input). */
 #include "cli.h"
 #include "commands.h"
 
@@ -27,7 +27,6 @@
 #define MAX_WORDS 64
 #define MAX_INPUT 4096
 
-int LLVMFuzzerInitialize(int *argc, char ***argv);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 static const osp_command commands[] = {
@@ -36,14 +35,6 @@ static const osp_command commands[] = {
     {"sweep", cmd_sweep, ""},   {"export", cmd_export, ""},
 };
 static const int ncommands = (int)(sizeof commands / sizeof commands[0]);
-
-int LLVMFuzzerInitialize(int *argc, char ***argv)
-{
-  (void)argc;
-  (void)argv;
-  cli_check_only = 1;
-  return 0;
-}
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
@@ -62,10 +53,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
       w = buf + i + 1;
     }
   argv[argc] = NULL;
+  cli_context cx = {.check_only = 1}; /* check only, with the default execution settings */
+  osp_exec_defaults(&cx.exec);
   int rc = 0;
   for (int k = 0; k < ncommands; k++)
     if (argc >= 1 && strcmp(argv[0], commands[k].name) == 0) {
-      rc = commands[k].run(argc, argv);
+      rc = commands[k].run(argc, argv, &cx);
       break;
     }
   free(buf);

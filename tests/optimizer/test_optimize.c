@@ -3,9 +3,10 @@
  * The stand-in phi(p) = 0.7 - |p - p*|^2 / 10 (+ a small seed-dependent "noise") has its
  * maximum 0.7 at a known parameter vector p*, so the tests can check that the loop climbs
  * towards it; that a run stopped after g generations and resumed reaches exactly the files
- * of the uninterrupted run (on another thread count, too); that failed candidates are logged
- * and do not stop the run; that the parameter mapping, the seeds and the checkpoint checks
- * behave as documented. */
+ * of the uninterrupted run (on another thread count, too); that the pours get the execution
+ * settings of the process, new or resumed, and the checkpoint does not keep them; that failed
+ * candidates are logged and do not stop the run; that the parameter mapping, the seeds and the
+ * checkpoint checks behave as documented. */
 #include "optimize.h"
 #include "testutil.h"
 
@@ -347,6 +348,72 @@ static void test_screening_pour(void **unused)
   }
 }
 
+/* What the pours of a run must see of their execution settings, and what they saw. */
+typedef struct exec_probe {
+  int par_min, use_ref; //!< what every pour must get
+  int calls, wrong;     //!< pours, and pours that got something else
+} exec_probe;
+
+static int exec_probe_objective(void *ctx, const osp_opt_config *c, const double *p, uint64_t seed,
+                                double *phi)
+{
+  exec_probe *e = ctx;
+  e->calls++;
+  e->wrong += c->pour.exec.par_min != e->par_min || c->pour.exec.use_ref != e->use_ref;
+  return quadratic(NULL, c, p, seed, phi);
+}
+
+/* The pours run with the execution settings the process gives (env.exec, copied), on a new run
+ * and on a resumed one alike, and with the study's use_ref; neither the run's configuration nor
+ * the checkpoint holds them. */
+static void test_exec_settings(void **unused)
+{
+  (void)unused;
+  osp_opt_config c;
+  small_config(&c);
+  c.generations = 2;
+  c.pour.exec.use_ref = 1;
+  osp_exec ex;
+  osp_exec_defaults(&ex);
+  ex.par_min = 123;
+  ex.use_ref = 0; /* the study's use_ref wins */
+  exec_probe probe = {123, 1, 0, 0};
+  osp_opt_env env = {.threads = 1, .exec = &ex, .objective = exec_probe_objective,
+                     .objective_ctx = &probe};
+  char *dir = make_tmpdir();
+  osp_opt *o = NULL;
+  assert_int_equal(osp_opt_create(&o, &c, dir, &env), OSP_OK);
+  ex.par_min = 7; /* copied at creation: not seen */
+  assert_int_equal(osp_opt_run(o), OSP_OK);
+  assert_true(probe.calls > 0);
+  assert_int_equal(probe.wrong, 0);
+  assert_int_equal(osp_opt_get_config(o)->pour.exec.par_min, 16384); /* the default, untouched */
+  osp_opt_free(&o);
+  char *ck = slurp(dir, "checkpoint");
+  assert_null(strstr(ck, "par_min"));
+  free(ck);
+  /* resumed with other settings: the pours get those */
+  ex.par_min = 0;
+  probe = (exec_probe){0, 1, 0, 0};
+  assert_int_equal(osp_opt_resume(&o, dir, &env), OSP_OK);
+  assert_int_equal(osp_opt_set_generations(o, 3), OSP_OK);
+  assert_int_equal(osp_opt_run(o), OSP_OK);
+  assert_true(probe.calls > 0);
+  assert_int_equal(probe.wrong, 0);
+  osp_opt_free(&o);
+  /* ... and without any, the defaults */
+  env.exec = NULL;
+  probe = (exec_probe){16384, 1, 0, 0};
+  assert_int_equal(osp_opt_resume(&o, dir, &env), OSP_OK);
+  assert_int_equal(osp_opt_set_generations(o, 4), OSP_OK);
+  assert_int_equal(osp_opt_run(o), OSP_OK);
+  assert_true(probe.calls > 0);
+  assert_int_equal(probe.wrong, 0);
+  osp_opt_free(&o);
+  rm_run(dir);
+  free(dir);
+}
+
 static void test_failures_do_not_stop_the_run(void **unused)
 {
   (void)unused;
@@ -498,6 +565,7 @@ int main(void)
       cmocka_unit_test(test_check_lists_every_problem),
       cmocka_unit_test(test_climbs_towards_the_optimum),
       cmocka_unit_test(test_resume_is_exact),
+      cmocka_unit_test(test_exec_settings),
       cmocka_unit_test(test_failures_do_not_stop_the_run),
       cmocka_unit_test(test_screening_pour),
       cmocka_unit_test(test_bad_directories_and_checkpoints),

@@ -5,7 +5,6 @@
 
 #include "ospack/error.h"
 #include "ospack/pour.h"
-#include "ospack/real.h"
 #include "ospack/shape.h"
 #include "ospack/sim.h"
 #include "ospack/system.h"
@@ -153,8 +152,8 @@ static void test_deterministic_across_threads(void **state)
   c.phi_points = 20000;
   osp_pour_result r1, r2;
   osp_sim *k1, *k2;
-  int saved = osp_par_min, threads0 = omp_get_max_threads();
-  osp_par_min = 0; /* run every threaded path, however small the system */
+  const int threads0 = omp_get_max_threads();
+  c.exec.par_min = 0; /* run every threaded path, however small the system */
   omp_set_num_threads(1);
   int st = osp_pour_run(&sh, &par, &c, &r1, &k1);
   if (st && st != OSP_EFAILED) fail_msg("pour failed: %s", osp_error_message());
@@ -183,7 +182,6 @@ static void test_deterministic_across_threads(void **state)
     }
   if (reparts == 0) fail_msg("no run stopped to deal the candidates out again");
   omp_set_num_threads(threads0);
-  osp_par_min = saved;
   osp_sim_destroy(&k1);
 #else
   osp_skip("built without OpenMP: one thread only");

@@ -405,7 +405,9 @@ static void test_cylinder_wall_force(void **state)
   place(s, 2, R - rho, R, 0.03); /* same overlap, moving into the wall */
   s->vx[2] = -0.5;
   place(s, 3, R + 0.5 * (R - a), R, 0.04); /* clear of the wall and the floor */
-  osp_contact_walls(s);
+  osp_exec ex;
+  osp_exec_defaults(&ex);
+  osp_contact_walls(s, &ex);
   const double kn = 4.0 / 3.0 * s->hertz.E_star * sqrt(a), f0 = kn * delta * sqrt(delta);
   assert_rel(-(s->fx[0] * ux + s->fy[0] * uy), f0, 1e-12,
              "wall force = Hertz force of the overlap");

@@ -129,16 +129,18 @@ typedef struct loop_ctx {
 static void run_fma(void *p)
 {
   const loop_ctx *c = p;
-  double s = 0.0;
 #ifdef _OPENMP
   if (c->threads > 1) {
+    double s = 0.0;
 #pragma omp parallel num_threads(c->threads) reduction(+ : s)
     s += fma_loop(c->n);
     sink = s;
     return;
   }
 #endif
-  sink = fma_loop(c->n);
+  double s = 0.0; /* without OpenMP a team's loops run one after the other */
+  for (int t = 0; t < c->threads; t++) s += fma_loop(c->n);
+  sink = s;
 }
 
 static void run_sqrt(void *p) { sink = sqrt_loop(((const loop_ctx *)p)->n); }

@@ -460,6 +460,7 @@ static int run_pours(const sweep_args *a, point *pt, const char *csv)
               pt[k].reason);
   int csv_bad = 0;
   const int outer = njobs < nthr ? (njobs > 0 ? njobs : 1) : nthr;
+  (void)outer; /* unused without OpenMP */
 #pragma omp parallel for num_threads(outer) schedule(dynamic)
   for (int j = 0; j < njobs; j++) {
     const int k = jb.point[j];

@@ -120,13 +120,8 @@ void osp_grid_bin(const osp_grid *g, const double *x, const double *y, const dou
                   int *cell, int *start, int *order)
 {
   const osp_grid gl = *g; /* a local copy: the stores into cell[] cannot alias it */
-  memset(start, 0, (size_t)(gl.ncell + 1) * sizeof *start);
-  for (int i = 0; i < n; i++) {
-    const int c = osp_grid_cell(&gl, x[i], y[i], z[i]);
-    cell[i] = c;
-    start[c + 1]++;
-  }
-  place(gl.ncell, cell, n, start, order);
+  for (int i = 0; i < n; i++) cell[i] = osp_grid_cell(&gl, x[i], y[i], z[i]);
+  osp_grid_sort(&gl, cell, n, start, order);
 }
 
 void osp_grid_link_clear(const osp_grid *g, int *head)

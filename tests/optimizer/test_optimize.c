@@ -363,6 +363,20 @@ static int exec_probe_objective(void *ctx, const osp_opt_config *c, const double
   return quadratic(NULL, c, p, seed, phi);
 }
 
+/* Resume the run in dir with env to `generations` generations: every pour saw what the probe
+ * expects. */
+static void resume_and_probe(const char *dir, const osp_opt_env *env, int generations,
+                             const exec_probe *probe)
+{
+  osp_opt *o = NULL;
+  assert_int_equal(osp_opt_resume(&o, dir, env), OSP_OK);
+  assert_int_equal(osp_opt_set_generations(o, generations), OSP_OK);
+  assert_int_equal(osp_opt_run(o), OSP_OK);
+  assert_true(probe->calls > 0);
+  assert_int_equal(probe->wrong, 0);
+  osp_opt_free(&o);
+}
+
 /* The pours run with the execution settings the process gives (env.exec, copied), on a new run
  * and on a resumed one alike, and with the study's use_ref; neither the run's configuration nor
  * the checkpoint holds them. */
@@ -395,21 +409,11 @@ static void test_exec_settings(void **unused)
   /* resumed with other settings: the pours get those */
   ex.par_min = 0;
   probe = (exec_probe){0, 1, 0, 0};
-  assert_int_equal(osp_opt_resume(&o, dir, &env), OSP_OK);
-  assert_int_equal(osp_opt_set_generations(o, 3), OSP_OK);
-  assert_int_equal(osp_opt_run(o), OSP_OK);
-  assert_true(probe.calls > 0);
-  assert_int_equal(probe.wrong, 0);
-  osp_opt_free(&o);
+  resume_and_probe(dir, &env, 3, &probe);
   /* ... and without any, the defaults */
   env.exec = NULL;
   probe = (exec_probe){16384, 1, 0, 0};
-  assert_int_equal(osp_opt_resume(&o, dir, &env), OSP_OK);
-  assert_int_equal(osp_opt_set_generations(o, 4), OSP_OK);
-  assert_int_equal(osp_opt_run(o), OSP_OK);
-  assert_true(probe.calls > 0);
-  assert_int_equal(probe.wrong, 0);
-  osp_opt_free(&o);
+  resume_and_probe(dir, &env, 4, &probe);
   rm_run(dir);
   free(dir);
 }

@@ -38,7 +38,7 @@ static const char *const new_run_only[] = {
     "overlap-max", "replicas-incumbent", "incumbent-every", "x0", "particles", "stiffness",
     "t-max",      "phi-points", "box-d",        "ke-threshold", "restitution", "dt-frac",
     "check-every", "uh", "bed-d", "insert", "quench", "screen", "screen-bed-d", "screen-box-d",
-    "screen-phi-points", "dt-adapt"};
+    "screen-phi-points", "dt-adapt", "quench-force"};
 
 /* Print an osp_opt_check message one problem per line. */
 static void report_lines(const char *msg)
@@ -192,13 +192,14 @@ static int parse(int argc, char **argv, opt_args *a)
       {"screen-box-d", 0, CLI_REAL, &a->c.screen_box_d, 1, 1000, "X", "screening box side in volume-equivalent diameters (not a whole number: 4 sphere diameters let spheres crystallise) [4.5]", 0},
       {"screen-phi-points", 0, CLI_INT, &a->screen_points, 1000, 1e10, "P", "screening Sobol points for phi [1000000]", 0},
       {"quench", 0, CLI_INT, &a->quench, 0, 1, "0|1", "FIRE quench at the end of each pour (see ospack pour --help) [1]", 0},
-      {"dt-adapt", 0, CLI_INT, &a->dt_adapt, 0, 1, "0|1", "time step re-chosen from the approach speeds before the quench (see ospack pour --help) [0]", 0},
+      {"dt-adapt", 0, CLI_INT, &a->dt_adapt, 0, 1, "0|1", "time step re-chosen from the approach speeds before the quench (see ospack pour --help) [1]", 0},
       {"stiffness", 0, CLI_REAL, &a->c.pour.stiffness, 0, 1, "X",
        "scale Young's modulus by X; 0: chosen per candidate, as ospack pour does [0]", 0},
       {"t-max", 0, CLI_REAL, &a->c.pour.t_max, 1e-4, 1000, "S", "simulated-time limit of a pour [s] [1.5]", 0},
       {"phi-points", 0, CLI_INT, &a->points, 1000, 1e10, "P", "Sobol points for phi [4000000]", 0},
       {"box-d", 0, CLI_REAL, &a->c.pour.box_d, 1, 1000, "X", "box side in volume-equivalent diameters [7.2]", 0},
-      {"ke-threshold", 0, CLI_REAL, &a->c.pour.ke_threshold, 0, 1, "X", "settled when KE/particle < X m g d [1e-06]", 0},
+      {"ke-threshold", 0, CLI_REAL, &a->c.pour.ke_threshold, 0, 1, "X", "settled when KE/particle < X m g d; with the quench, every body's KE below X m g d at rest [1e-05]", 0},
+      {"quench-force", 0, CLI_REAL, &a->c.pour.quench_force, 1e-8, 1, "X", "at rest when every body's net force < X m g and torque < X m g d (see ospack pour --help) [0.05]", 0},
       {"restitution", 'e', CLI_REAL, &a->c.par.e, 0.01, 1, "E", "coefficient of restitution [0.5]", 0},
       {"dt-frac", 0, CLI_REAL, &a->c.par.dt_frac, 5, 1e4, "X", "time step = contact time / X [20]", 0},
       {"check-every", 0, CLI_INT, &a->check, 1, 1e7, "STEPS", "steps between settling checks [500]", 0},

@@ -284,9 +284,11 @@ static void print_results(const pour_set *p, const pour_means *m)
            r->phi.third[2], r->steps, r->sim_time, osp_stop_names[r->stop], r->wall_seconds,
            r->sphere_steps_per_second);
     printf("            E x %.4g (%s: expected overlaps %.3f impact at %.2f m/s, %.3f static, of the "
-           "smallest radius; deepest seen %.3f), %d layer%s, dt %.3e s\n",
+           "smallest radius; deepest seen %.3f), %d layer%s, dt %.3e s",
            r->stiffness, osp_stiffness_by_names[r->stiffness_by], r->overlap_impact, r->v_design,
            r->overlap_static, r->overlap_seen, r->layers, r->layers > 1 ? "s" : "", r->dt);
+    if (r->dt_min < r->dt_max) printf(" (t_c / %.3g; taken %.3e-%.3e s)", p->par.dt_frac, r->dt_min, r->dt_max);
+    printf("\n");
     if (r->column_stretch > 1.0)
       printf("            insertion jammed at --column-phi %g: the column %.3gx as tall\n",
              p->cfg.phi_column, r->column_stretch);
@@ -309,8 +311,14 @@ static int write_json(const pour_set *p, const pour_means *m, const char *path)
   }
   json_t *reps = json_array();
   for (int k = 0; k < K; k++) json_array_append_new(reps, result_json(&p->res[k], (unsigned long long)(p->seed + k)));
+  json_t *proto = json_pack("{s:s, s:f, s:i, s:f, s:f, s:f, s:i, s:f, s:f}", "insert",
+                            p->cfg.insert == OSP_INSERT_COLUMN ? "column" : "rain", "dt_frac",
+                            p->par.dt_frac, "dt_adapt", p->cfg.dt_adapt, "t_max", p->cfg.t_max,
+                            "ke_threshold", p->cfg.ke_threshold, "quench_ke", p->cfg.quench_ke,
+                            "quench", p->cfg.quench, "quench_force", p->cfg.quench_force,
+                            "fire_tc_frac", p->cfg.fire_tc_frac);
   json_t *o = json_pack("{s:s, s:i, s:f, s:f, s:f, s:f, s:i, s:i, s:I, s:b, s:f, s:f, s:i, s:i,"
-                        " s:f, s:f, s:f, s:f, s:f, s:f, s:s, s:s, s:o}",
+                        " s:f, s:f, s:f, s:f, s:f, s:f, s:s, s:s, s:o, s:o}",
                         "shape", p->shape.name, "shape_spheres", p->shape.n, "phi", m->phi, "phi_err",
                         m->phi_err, "phi_com", m->phi_com, "phi_com_err", m->phi_com_err, "particles",
                         r0->particles, "spheres", r0->spheres, "steps", (json_int_t)r0->steps,
@@ -319,7 +327,7 @@ static int write_json(const pour_set *p, const pour_means *m, const char *path)
                         "stiffness", r0->stiffness, "E", p->par.E * r0->stiffness, "restitution", p->par.e,
                         "alpha", r0->alpha,
                         "dt", r0->dt, "box", r0->box, "compiler", OSP_COMPILER, "flags",
-                        OSP_BUILD_FLAGS, "runs", reps);
+                        OSP_BUILD_FLAGS, "protocol", proto, "runs", reps);
   int rc = json_write_atomic(CMD, o, path);
   json_decref(o);
   return rc;

@@ -30,7 +30,7 @@ void osp_pour_defaults(osp_pour_config *c)
   c->box = 0.0;
   c->box_d = 7.2;
   c->phi_column = 0.25;
-  c->ke_threshold = 1e-6;
+  c->ke_threshold = 1e-5;
   c->t_max = 1.5;
   c->check_every = 500;
   c->max_overlap = 0.1;
@@ -40,11 +40,11 @@ void osp_pour_defaults(osp_pour_config *c)
   c->overlap_static = 0.02;
   c->phi_points = 4000000;
   c->quench = 1;
-  c->quench_force = 1e-2;
+  c->quench_force = 5e-2;
   c->quench_ke = 1e-4;
   c->fire_every = 5;
   c->fire_tc_frac = 10.0;
-  c->dt_adapt = 0;
+  c->dt_adapt = 1;
   osp_exec_defaults(&c->exec);
 }
 

@@ -154,35 +154,39 @@ static void test_deterministic_across_threads(void **state)
   osp_sim *k1, *k2;
   const int threads0 = omp_get_max_threads();
   c.exec.par_min = 0; /* run every threaded path, however small the system */
-  omp_set_num_threads(1);
-  int st = osp_pour_run(&sh, &par, &c, &r1, &k1);
-  if (st && st != OSP_EFAILED) fail_msg("pour failed: %s", osp_error_message());
   /* 3 and 5 threads on this machine's cores: threads fall behind each other at random, which
-   * the team's one barrier a step (two sets of rows) must survive; then again with the
-   * balance looked at every 7 steps and any difference dealing the candidates out anew */
+   * the team's one barrier a step (two sets of rows) must survive.  Pass 0: the default pour
+   * (the adaptive step, runs of 5 steps).  Pass 1: the fixed step, whose runs of check_every
+   * steps are long enough for the balance to be looked at every 7 steps, any difference
+   * dealing the candidates out anew. */
   const int teams[3] = {2, 3, 5};
   long reparts = 0;
-  for (int pass = 0; pass < 2; pass++)
+  for (int pass = 0; pass < 2; pass++) {
+    osp_pour_config cp = c;
+    if (pass) {
+      cp.dt_adapt = 0;
+      cp.exec.repart_every = 7;
+      cp.exec.repart_tol = 0.0;
+    }
+    omp_set_num_threads(1);
+    int st = osp_pour_run(&sh, &par, &cp, &r1, &k1);
+    if (st && st != OSP_EFAILED) fail_msg("pour failed: %s", osp_error_message());
     for (int k = 0; k < 3; k++) {
-      osp_pour_config cp = c;
-      if (pass) {
-        cp.exec.repart_every = 7;
-        cp.exec.repart_tol = 0.0;
-      }
       omp_set_num_threads(teams[k]);
       st = osp_pour_run(&sh, &par, &cp, &r2, &k2);
       if (st && st != OSP_EFAILED) fail_msg("pour failed on %d threads: %s", teams[k], osp_error_message());
       assert_true(k1 && k2);
       char what[64];
-      snprintf(what, sizeof what, "%d threads%s", teams[k], pass ? ", new splits every 7 steps" : "");
+      snprintf(what, sizeof what, "%d threads%s", teams[k], pass ? ", fixed step, new splits every 7 steps" : "");
       assert_same_state(k1->sys, k2->sys, what);
       assert_true(r1.steps == r2.steps);
       if (pass) reparts += k2->reparts;
       osp_sim_destroy(&k2);
     }
+    osp_sim_destroy(&k1);
+  }
   if (reparts == 0) fail_msg("no run stopped to deal the candidates out again");
   omp_set_num_threads(threads0);
-  osp_sim_destroy(&k1);
 #else
   osp_skip("built without OpenMP: one thread only");
 #endif

@@ -259,7 +259,7 @@ static void test_quench_to_rest(void **state)
     assert_true(f < c.quench_force * w);
     vmax = fmax(vmax, sqrt(s->VX[b] * s->VX[b] + s->VY[b] * s->VY[b] + s->VZ[b] * s->VZ[b]));
   }
-  /* at rest: no body faster than after a fall of ke_threshold (1e-6) of its size */
+  /* at rest: no body faster than after a fall of ke_threshold (the default 1e-5) of its size */
   assert_true(vmax < sqrt(2.0 * par.g * c.ke_threshold * sh.d_bounding));
   osp_sim_destroy(&keep);
   c.quench = 0;

@@ -118,6 +118,15 @@ cmp -s <(cut -d, -f1-9 "$T/u/history.csv") <(cut -d, -f1-9 "$T/v/history.csv") |
   fail "--uh: the resumed history differs: $(diff "$T/u/history.csv" "$T/v/history.csv")"
 "$OSPACK" optimize --resume "$T/v" --uh 2 2> "$T/err" && fail "--uh accepted with --resume"
 grep -q -- "--uh cannot be given with --resume" "$T/err" || fail "--uh with --resume: $(cat "$T/err")"
+# the rest rule is the run's: logged, kept in the checkpoint, refused with --resume
+grep -q "at rest below 0.05 m g), dt re-chosen" "$T/v/log.txt" || fail "the default rest rule and step are not logged: $(grep 'pour: quench' "$T/v/log.txt")"
+"$OSPACK" optimize --resume "$T/v" --quench-force 0.02 2> "$T/err" && fail "--quench-force accepted with --resume"
+grep -q -- "--quench-force cannot be given with --resume" "$T/err" || fail "--quench-force with --resume: $(cat "$T/err")"
+"$OSPACK" optimize --out "$T/q" ${TINY/--generations 2/--generations 1} --quench-force 0.01 --dt-adapt 0 -q 2> "$T/err" ||
+  fail "--quench-force run failed: $(cat "$T/err")"
+grep -q "at rest below 0.01 m g), dt fixed" "$T/q/log.txt" || fail "--quench-force 0.01 --dt-adapt 0 not logged: $(grep 'pour: quench' "$T/q/log.txt")"
+"$OSPACK" optimize --resume "$T/q" --generations 2 -q 2> "$T/err" || fail "--quench-force run resume failed: $(cat "$T/err")"
+grep -c "at rest below 0.01 m g), dt fixed" "$T/q/log.txt" | grep -qx 2 || fail "the resumed run lost its rest rule: $(grep 'pour: quench' "$T/q/log.txt")"
 
 # ---- a corrupt checkpoint is refused with a clear message ----
 cp -r "$T/a" "$T/c"

@@ -19,12 +19,19 @@ if "$OSPACK" pour $tiny --seed 3 --json "$T/a.json" --dump "$T/a.dump" --profile
 else
   bad "tiny pour failed: $(cat "$T/err")"
 fi
-# this pour over seeds 1-24 (--replicas 24): phi = 0.6422 on average, standard deviation 0.0084
-# (0.6306-0.6634); one pour within 4 standard deviations, the mean's own error included:
-# 4 x 0.0084 x sqrt(1 + 1/24) = 0.034
+# this pour over seeds 1-24 (--replicas 24): phi = 0.6396 on average, standard deviation 0.0129
+# (0.6212-0.6672); one pour within 4 standard deviations, the mean's own error included:
+# 4 x 0.0129 x sqrt(1 + 1/24) = 0.053
 phi=$(sed -n 's/^phi = \([0-9.]*\) .*/\1/p' "$T/out")
-awk -v p="$phi" 'BEGIN { exit !(p > 0.6422 - 0.034 && p < 0.6422 + 0.034) }' && ok "phi $phi in 0.6422 +- 0.034" ||
-  bad "phi '$phi' outside 0.6422 +- 0.034 (the measured mean +- 4 standard deviations of one pour)"
+awk -v p="$phi" 'BEGIN { exit !(p > 0.6396 - 0.053 && p < 0.6396 + 0.053) }' && ok "phi $phi in 0.6396 +- 0.053" ||
+  bad "phi '$phi' outside 0.6396 +- 0.053 (the measured mean +- 4 standard deviations of one pour)"
+for k in dt_adapt quench_force ke_threshold t_max insert; do
+  grep -q "\"$k\":" "$T/a.json" && ok "json protocol key $k" || bad "json protocol key $k missing"
+done
+sed -n '/"protocol": {/,/}/p' "$T/a.json" > "$T/proto"
+grep -q '"dt_adapt": 1,' "$T/proto" && grep -Eq '"quench_force": 0\.0500*[0-9]*,' "$T/proto" &&
+  grep -Eq '"ke_threshold": (1\.0*[0-9]*e-0?5|1e-0?5),' "$T/proto" &&
+  ok "json protocol: the default step and rest rule" || bad "json protocol: $(tr -d '\n' < "$T/proto")"
 for k in phi phi_err phi_com particles spheres steps settled wall_seconds sphere_steps_per_second; do
   grep -q "\"$k\":" "$T/a.json" && ok "json key $k" || bad "json key $k missing"
 done

@@ -25,7 +25,7 @@ void osp_fire_init(osp_fire *f, double dt_md, double dt_max_frac)
 }
 
 /* Torque of body b in its principal frame. */
-static void body_torque(const osp_system *s, int b, double t[3])
+static inline void body_torque(const osp_system *s, int b, double t[3])
 {
   double A[9];
   osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
@@ -52,6 +52,7 @@ double osp_fire_look(osp_fire *f, osp_system *s)
   if (p > 0.0) {
     double cv = ff > 0 ? f->a * sqrt(vv / ff) : 0.0, cw = tt > 0 ? f->a * sqrt(ww / tt) : 0.0;
     double keep = 1.0 - f->a;
+#pragma omp simd
     for (int b = 0; b < s->nbody; b++) {
       double t[3];
       body_torque(s, b, t);
@@ -81,10 +82,13 @@ double osp_fire_look(osp_fire *f, osp_system *s)
 
 void osp_system_max_load(const osp_system *s, double *force, double *torque)
 {
-  double fm = 0.0, tm = 0.0;
+  double fm = 0.0, tm = 0.0; /* squares: a NaN is passed over, as fmax would */
+#pragma omp simd reduction(max : fm, tm)
   for (int b = 0; b < s->nbody; b++) {
-    fm = fmax(fm, s->FX[b] * s->FX[b] + s->FY[b] * s->FY[b] + s->FZ[b] * s->FZ[b]);
-    tm = fmax(tm, s->TX[b] * s->TX[b] + s->TY[b] * s->TY[b] + s->TZ[b] * s->TZ[b]);
+    const double f = s->FX[b] * s->FX[b] + s->FY[b] * s->FY[b] + s->FZ[b] * s->FZ[b];
+    const double t = s->TX[b] * s->TX[b] + s->TY[b] * s->TY[b] + s->TZ[b] * s->TZ[b];
+    fm = f > fm ? f : fm;
+    tm = t > tm ? t : tm;
   }
   *force = sqrt(fm);
   *torque = sqrt(tm);
@@ -93,11 +97,12 @@ void osp_system_max_load(const osp_system *s, double *force, double *torque)
 double osp_system_max_kinetic_energy(const osp_system *s)
 {
   double km = 0.0;
+#pragma omp simd reduction(max : km)
   for (int b = 0; b < s->nbody; b++) {
     double k = 0.5 * s->mass[b] * (s->VX[b] * s->VX[b] + s->VY[b] * s->VY[b] + s->VZ[b] * s->VZ[b]) +
                0.5 * (s->Lb1[b] * s->Lb1[b] * s->iI1[b] + s->Lb2[b] * s->Lb2[b] * s->iI2[b] +
                       s->Lb3[b] * s->Lb3[b] * s->iI3[b]);
-    km = fmax(km, k);
+    km = k > km ? k : km;
   }
   return km;
 }

@@ -206,9 +206,12 @@ static void adapt_init(adapt_dt *a, const osp_system *s, double m, double frac, 
 
 static double adapt_next(adapt_dt *a, const osp_system *s, double t, int every)
 {
-  double v2 = 0.0;
-  for (int i = 0; i < s->nsph; i++)
-    v2 = fmax(v2, s->vx[i] * s->vx[i] + s->vy[i] * s->vy[i] + s->vz[i] * s->vz[i]);
+  double v2 = 0.0; /* a NaN is passed over, as fmax would (the health check catches it) */
+#pragma omp simd reduction(max : v2)
+  for (int i = 0; i < s->nsph; i++) {
+    const double w = s->vx[i] * s->vx[i] + s->vy[i] * s->vy[i] + s->vz[i] * s->vz[i];
+    v2 = w > v2 ? w : v2;
+  }
   double b = 2.0 * sqrt(v2) + 2.0 * s->par.g * 3.0 * every * s->dt;
   double B = b;
   int keep = 0; /* the looks that can still matter, oldest first, compacted in place */

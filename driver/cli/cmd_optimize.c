@@ -186,7 +186,7 @@ static int parse(int argc, char **argv, opt_args *a)
       {"screen", 0, CLI_INT, &a->screen, 0, 1, "0|1",
        "1: the candidates get the screening pour (a bed of --screen-bed-d bounding diameters in a "
        "box of --screen-box-d, phi from --screen-phi-points), which ranks shapes like the full pour "
-       "at a tenth of its cost or less (perf/screening-study); the distribution mean's re-pours "
+       "(Spearman 0.95 over 40 shapes) at about a fifth of its sphere-steps (perf/screening-study); the distribution mean's re-pours "
        "get the full pour (--particles, --box-d, --phi-points); 0: every pour is the full pour [1]", 0},
       {"screen-bed-d", 0, CLI_REAL, &a->c.screen_bed_d, 5.5, 1e4, "H", "screening bed height in bounding diameters [8]", 0},
       {"screen-box-d", 0, CLI_REAL, &a->c.screen_box_d, 1, 1000, "X", "screening box side in volume-equivalent diameters (not a whole number: 4 sphere diameters let spheres crystallise) [4.5]", 0},

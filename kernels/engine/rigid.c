@@ -595,12 +595,3 @@ void osp_rigid_reduce_kick(osp_system *s, const osp_exec *ex, double h)
   OVER_RANGES(s, ex->par_min, s->nbody, osp_rigid_reduce_kick_range(s, ex, h, lo, hi));
 }
 
-void osp_rigid_angmom_space(const osp_system *s, int b, double L[3])
-{
-  double A[9];
-  osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
-  double l1 = s->Lb1[b], l2 = s->Lb2[b], l3 = s->Lb3[b];
-  L[0] = A[0] * l1 + A[1] * l2 + A[2] * l3;
-  L[1] = A[3] * l1 + A[4] * l2 + A[5] * l3;
-  L[2] = A[6] * l1 + A[7] * l2 + A[8] * l3;
-}

@@ -25,7 +25,7 @@ void osp_fire_init(osp_fire *f, double dt_md, double dt_max_frac)
 }
 
 /* Torque of body b in its principal frame. */
-static inline void body_torque(const osp_system *s, int b, double t[3])
+static void body_torque(const osp_system *s, int b, double t[3])
 {
   double A[9];
   osp_quat_to_matrix(s->q0[b], s->q1[b], s->q2[b], s->q3[b], A);
@@ -52,7 +52,6 @@ double osp_fire_look(osp_fire *f, osp_system *s)
   if (p > 0.0) {
     double cv = ff > 0 ? f->a * sqrt(vv / ff) : 0.0, cw = tt > 0 ? f->a * sqrt(ww / tt) : 0.0;
     double keep = 1.0 - f->a;
-#pragma omp simd
     for (int b = 0; b < s->nbody; b++) {
       double t[3];
       body_torque(s, b, t);

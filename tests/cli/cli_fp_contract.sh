@@ -13,7 +13,7 @@ command -v objdump > /dev/null || { echo "cli_fp_contract: objdump not found: ca
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 objdump -d --no-show-raw-insn "$OSPACK" > "$T/dis" 2> "$T/err" || { echo "FAIL: objdump: $(cat "$T/err")"; exit 1; }
-grep -q "vmulsd\|mulsd" "$T/dis" || { echo "FAIL: no floating-point multiply in the disassembly: objdump read nothing useful"; exit 1; }
+grep -q "mulsd" "$T/dis" || { echo "FAIL: no floating-point multiply in the disassembly: objdump read nothing useful"; exit 1; }
 awk '/^[0-9a-f]+ <.*>:$/ { f = $2 } /vfmaddsub|vfmsubadd/ { print f ": " $0 }' "$T/dis" > "$T/hits"
 if [ -s "$T/hits" ]; then
   echo "FAIL: fused add-subtract instructions the source does not write (a contraction -ffp-contract=off forbids):"
